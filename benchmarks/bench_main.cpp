@@ -110,6 +110,27 @@ void bench_paper_runs(pi2kcca::Algorithm algorithm, double target_us) {
          {times[n / 2], times[n / 4], times[(3 * n) / 4]}, target_us);
 }
 
+// The task-space cost against Eq. (17) on the Sawyer presets: the same K = 10, D = 6, M = 10,
+// N = 301 and exploration, one Optimizer::step each (PI^2-CMA, the default algorithm). The
+// task-space step adds forward kinematics of the 11 roll-outs at the via and end steps.
+double bench_sawyer_step(const std::string& preset) {
+  const pi2kcca::Task task = pi2kcca::load_task(preset);
+  pi2kcca::OptimizerConfig config;
+  config.algorithm = pi2kcca::Algorithm::kPi2Cma;
+  config.exploration = 1000.0;
+  pi2kcca::Optimizer optimizer(task.dmp(), task.cost(), config);
+  const Figure f = measure([&] { optimizer.step(); }, 50);
+  report("Optimizer::step pi2_cma " + preset + " (D=6 N=301)", f);
+  return f.median_us;
+}
+
+void bench_task_space_overhead(double target_ratio) {
+  const double joint = bench_sawyer_step("sawyer-one-via");
+  const double task = bench_sawyer_step("sawyer-one-via-task");
+  std::printf("%-52s %10.2fx  target <= %.1fx: %s\n", "  task-space / joint-space step",
+              task / joint, target_ratio, task / joint <= target_ratio ? "met" : "MISSED");
+}
+
 // KCCA fit (Section 4.2) between n samples of joint 1 and joint d, M = 10 each: RBF kernel,
 // default options (median-heuristic widths, r = 0.1, all components), y = tanh(x) + noise.
 // O(n^3): three symmetric eigendecompositions of up to n x n and a few n x n x c products.
@@ -139,6 +160,7 @@ int main() {
   bench_paper_runs(pi2kcca::Algorithm::kPi2Cma, 100.0);
   bench_step(pi2kcca::Algorithm::kPi2Kcca, 0.0);
   bench_step(pi2kcca::Algorithm::kPi2CmaKcca, 0.0);
+  bench_task_space_overhead(1.3);
   for (int n : {25, 50, 100, 500}) bench_kcca_fit(n);
   return 0;
 }

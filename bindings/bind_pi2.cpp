@@ -208,7 +208,7 @@ void bind_pi2(py::module_& m) {
       "task with step(); Optimizer.external(weights, basis, **options) serves an external "
       "evaluator through ask()/tell(). Long calls release the GIL; threads sharing one "
       "optimiser take turns (each call is atomic).")
-      .def(py::init([](const Dmp& dmp, const ViaPointCost& cost, const py::object& config,
+      .def(py::init([](const Dmp& dmp, const Cost& cost, const py::object& config,
                        const py::kwargs& options) {
              return std::make_unique<SharedOptimizer>(dmp, cost, make_config(config, options));
            }),

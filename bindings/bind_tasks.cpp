@@ -67,6 +67,13 @@ void bind_tasks(py::module_& m) {
       .def_property_readonly(
           "target_position", [](const TaskViaPoint& v) { return to_numpy(v.target_position); },
           "Where the tip should be (3,), m: position, or the FK of q for a joint-space point.")
+      .def_property_readonly(
+          "rotation",
+          [](const TaskViaPoint& v) -> py::object {
+            if (!v.rotation) return py::none();
+            return to_numpy(RowMatrixXd(*v.rotation));
+          },
+          "The tool's orientation there (3, 3), or None (position only).")
       .def("__repr__", [](const TaskViaPoint& v) {
         return "TaskViaPoint(time=" + std::string(py::repr(py::float_(v.time))) +
                (v.position ? ", Cartesian" : ", joint space") + ")";
@@ -90,6 +97,31 @@ void bind_tasks(py::module_& m) {
       .def("__repr__",
            [](const LimitViolation& v) { return "LimitViolation('" + v.describe() + "')"; });
 
+  py::class_<Tolerances>(m, "Tolerances",
+                         "When a movement counts as a success: the tool within via_mm of every "
+                         "via point, end_mm of the end point, orientation_deg of every via "
+                         "orientation.")
+      .def_readonly("via_mm", &Tolerances::via_mm)
+      .def_readonly("end_mm", &Tolerances::end_mm)
+      .def_readonly("orientation_deg", &Tolerances::orientation_deg)
+      .def("__repr__", [](const Tolerances& t) {
+        return "Tolerances(via_mm=" + std::string(py::repr(py::float_(t.via_mm))) +
+               ", end_mm=" + std::string(py::repr(py::float_(t.end_mm))) +
+               ", orientation_deg=" + std::string(py::repr(py::float_(t.orientation_deg))) + ")";
+      });
+
+  py::class_<TipErrors>(m, "TipErrors", "How far the tool is from the task's points.")
+      .def_readonly("via_mm", &TipErrors::via_mm, "Distance from each via point at its time, mm.")
+      .def_readonly("via_orientation_deg", &TipErrors::via_orientation_deg,
+                    "Orientation error at each via point, degrees (NaN: none given).")
+      .def_readonly("end_mm", &TipErrors::end_mm, "Distance from the end point at the end, mm.")
+      .def_readonly("within_tolerances", &TipErrors::within_tolerances)
+      .def("__repr__", [](const TipErrors& e) {
+        return "TipErrors(via_mm=" + std::string(py::repr(py::cast(e.via_mm))) +
+               ", end_mm=" + std::string(py::repr(py::float_(e.end_mm))) +
+               ", within_tolerances=" + (e.within_tolerances ? "True" : "False") + ")";
+      });
+
   py::class_<TaskReport>(m, "TaskReport", "What a trajectory achieves on a Task.")
       .def_readonly("cost", &TaskReport::cost, "J of Eq. (17).")
       .def_property_readonly(
@@ -99,6 +131,10 @@ void bind_tasks(py::module_& m) {
                     "Cartesian distance of the tip from each via point at its time, mm.")
       .def_readonly("end_error_mm", &TaskReport::end_error_mm,
                     "Cartesian distance of the tip at the last step from the end point, mm.")
+      .def_readonly("via_orientation_errors_deg", &TaskReport::via_orientation_errors_deg,
+                    "Orientation error at each via point, degrees; NaN where none is given.")
+      .def_readonly("within_tolerances", &TaskReport::within_tolerances,
+                    "Whether every error above is within the task's tolerances.")
       .def_readonly("joint_limit_violations", &TaskReport::joint_limit_violations,
                     "LimitViolation records of the position limits; [] if none.")
       .def_readonly("velocity_limit_violations", &TaskReport::velocity_limit_violations,
@@ -153,7 +189,15 @@ void bind_tasks(py::module_& m) {
       .def_property_readonly(
           "dmp", [](const Task& t) { return t.dmp(); },
           "A copy of the DMP fitted to the demonstration, from start_q to end_q.")
-      .def_property_readonly("cost", &Task::cost, "Eq. (17) with the joint-space via points.")
+      .def_property_readonly("cost", &Task::cost,
+                             "The cost it learns with: a ViaPointCost (Eq. (17), joint space) or "
+                             "a TaskSpaceCost, as the file's [cost] space says.")
+      .def_property_readonly(
+          "cost_space", [](const Task& t) { return cost_space_name(t.cost_space()); },
+          "'joint' (Eq. (17) on joint-space via points) or 'task' (via and end points for the "
+          "tool).")
+      .def_property_readonly("tolerances", [](const Task& t) { return t.tolerances(); },
+                             "When a movement counts as a success (a copy).")
       .def_property_readonly(
           "start_q", [](const Task& t) { return to_numpy(t.start_q()); }, "(n,)")
       .def_property_readonly(
@@ -179,6 +223,24 @@ void bind_tasks(py::module_& m) {
           "The TaskReport of a trajectory on the task's grid: a Trajectory (e.g. "
           "task.dmp.rollout(task.grid)) or any object or dict with positions, velocities, "
           "accelerations and forcing (N, n).")
+      .def(
+          "tip_errors",
+          [](const Task& t, const py::object& movement) {
+            // Weights (D, M) as an array, or a trajectory like evaluate()'s.
+            if (!py::isinstance<Trajectory>(movement) && !py::hasattr(movement, "positions") &&
+                !py::isinstance<py::dict>(movement)) {
+              const Eigen::MatrixXd w =
+                  to_matrix(movement, "weights", t.dmp().n_dofs(), t.dmp().n_basis());
+              py::gil_scoped_release release;
+              return t.tip_errors(w);
+            }
+            const Trajectory trajectory = to_trajectory(movement, t);
+            py::gil_scoped_release release;
+            return t.tip_errors(trajectory);
+          },
+          py::arg("movement"),
+          "TipErrors of the movement of the task's DMP with weights (D, M), or of a trajectory "
+          "on the task's grid (as evaluate() takes).")
       .def(
           "end_effector_path",
           [](const Task& t, const py::object& trajectory) {
@@ -217,7 +279,8 @@ void bind_tasks(py::module_& m) {
             return Task(config, text);
           }))
       .def("__repr__", [](const Task& t) {
-        return "Task(name='" + t.name() + "', robot='" + t.robot().name() +
+        return "Task(name='" + t.name() + "', robot='" + t.robot().name() + "', cost_space='" +
+               cost_space_name(t.cost_space()) +
                "', n_joints=" + std::to_string(t.n_joints()) +
                ", via_points=" + std::to_string(t.via_points().size()) + ")";
       });

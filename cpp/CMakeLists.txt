@@ -12,6 +12,7 @@ add_library(pi2kcca_core STATIC
   src/kcca/kernels.cpp
   src/kcca/outer_loop.cpp
   src/kcca/prediction.cpp
+  src/cost/task_space_cost.cpp
   src/cost/via_point_cost.cpp
   src/pi2/optimizer.cpp
   src/pi2/pi2_update.cpp
@@ -56,7 +57,8 @@ pi2kcca_embed_text_files(
   HEADER "${CMAKE_CURRENT_BINARY_DIR}/include/pi2kcca/tasks/builtin_presets.hpp"
   STRUCT BuiltinPreset ARRAY kBuiltinPresets EXTENSION .toml
   DIR "${PROJECT_SOURCE_DIR}/python/pi2kcca/data/tasks"
-  NAMES scara-one-via scara-two-via sawyer-one-via)
+  NAMES scara-one-via scara-two-via sawyer-one-via scara-one-via-task scara-two-via-task
+        sawyer-one-via-task)
 
 if(PI2KCCA_BUILD_APPS)
   add_executable(pi2kcca_demo apps/pi2kcca_demo.cpp)

@@ -238,9 +238,14 @@ int main(int argc, char** argv) {
     const double initial = optimizer.evaluate_mean();
     std::printf("  iteration %4d  J = %.6e\n", 0, initial);
     double cost = initial;
+    // Success: the first iteration whose noise-free mean meets the task's tolerances.
+    std::optional<int> first_success;
+    if (task.tip_errors(optimizer.mean()).within_tolerances) first_success = 0;
     for (int p = 1; p <= iterations; ++p) {
       optimizer.step();
       cost = optimizer.evaluate_mean();
+      if (!first_success && task.tip_errors(optimizer.mean()).within_tolerances)
+        first_success = p;
       const pi2kcca::IterationRecord& record = optimizer.history().back();
       const bool kcca = config.algorithm == pi2kcca::Algorithm::kPi2Kcca ||
                         config.algorithm == pi2kcca::Algorithm::kPi2CmaKcca;
@@ -257,6 +262,14 @@ int main(int argc, char** argv) {
       std::printf("via point %zu at %g s: Cartesian error %.3f mm\n", v + 1,
                   task.via_points()[v].time, report.via_errors_mm[v]);
     std::printf("end point: Cartesian error %.3f mm\n", report.end_error_mm);
+    const pi2kcca::Tolerances& tolerances = task.tolerances();
+    std::printf("success (via <= %g mm, end <= %g mm): ", tolerances.via_mm, tolerances.end_mm);
+    if (first_success)
+      std::printf("first met at iteration %d, after %d roll-outs; ", *first_success,
+                  *first_success * config.n_rollouts);
+    else
+      std::printf("never met; ");
+    std::printf("%s at the end\n", report.within_tolerances ? "met" : "not met");
     if (options.output) {
       pi2kcca::write_file_atomically(
           *options.output,

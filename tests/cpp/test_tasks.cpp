@@ -98,7 +98,9 @@ class TempDir {
 
 TEST(TaskPresets, NamesAndEmbeddedTextsAreThePackageFiles) {
   EXPECT_EQ(pi2kcca::task_names(),
-            (std::vector<std::string>{"sawyer-one-via", "scara-one-via", "scara-two-via"}));
+            (std::vector<std::string>{"sawyer-one-via", "sawyer-one-via-task", "scara-one-via",
+                                      "scara-one-via-task", "scara-two-via",
+                                      "scara-two-via-task"}));
   for (const auto& name : pi2kcca::task_names())
     EXPECT_EQ(pi2kcca::preset_toml(name), read(kPresetDir + "/" + name + ".toml")) << name;
   EXPECT_THROW(pi2kcca::preset_toml("scara-three-via"), std::invalid_argument);
@@ -130,12 +132,132 @@ TEST(TaskPresets, EveryPresetLoadsAndItsCartesianPointsAreReachedByIk) {
       EXPECT_TRUE(task.chain().within_limits(via.q));
       EXPECT_EQ(via.step, task.grid().index_of(via.time));
     }
-    // The cost uses those joint-space points and the end configuration.
-    ASSERT_EQ(task.cost().via_points().size(), task.via_points().size());
-    for (size_t v = 0; v < task.via_points().size(); ++v)
-      EXPECT_EQ(task.cost().via_points()[v].position, task.via_points()[v].q);
-    EXPECT_EQ(task.cost().goal(), task.end_q());
+    if (task.cost_space() == pi2kcca::CostSpace::kJoint) {
+      // Eq. (17) uses those joint-space points and the end configuration.
+      const auto* cost = dynamic_cast<const pi2kcca::ViaPointCost*>(&task.cost());
+      ASSERT_NE(cost, nullptr);
+      ASSERT_EQ(cost->via_points().size(), task.via_points().size());
+      for (size_t v = 0; v < task.via_points().size(); ++v)
+        EXPECT_EQ(cost->via_points()[v].position, task.via_points()[v].q);
+      EXPECT_EQ(cost->goal(), task.end_q());
+    } else {
+      // The task-space cost uses the Cartesian points themselves.
+      const auto* cost = dynamic_cast<const pi2kcca::TaskSpaceCost*>(&task.cost());
+      ASSERT_NE(cost, nullptr);
+      ASSERT_EQ(cost->via_points().size(), task.via_points().size());
+      for (size_t v = 0; v < task.via_points().size(); ++v) {
+        EXPECT_EQ(cost->via_points()[v].position, *task.via_points()[v].position);
+        EXPECT_EQ(cost->via_steps()[v], task.via_points()[v].step);
+      }
+      EXPECT_EQ(cost->end_position(), task.end_position());
+    }
   }
+}
+
+TEST(TaskPresets, EveryPaperPresetHasATaskSpaceTwin) {
+  for (const std::string name : {"scara-one-via", "scara-two-via", "sawyer-one-via"}) {
+    SCOPED_TRACE(name);
+    const Task joint = pi2kcca::load_task(name), task = pi2kcca::load_task(name + "-task");
+    EXPECT_EQ(joint.cost_space(), pi2kcca::CostSpace::kJoint);
+    EXPECT_EQ(task.cost_space(), pi2kcca::CostSpace::kTask);
+    // The same movement problem: robot, grid, points, demonstration and DMP.
+    EXPECT_EQ(task.joint_names(), joint.joint_names());
+    EXPECT_EQ(task.grid().n_steps(), joint.grid().n_steps());
+    EXPECT_EQ(task.start_q(), joint.start_q());
+    EXPECT_EQ(task.end_q(), joint.end_q());
+    EXPECT_EQ(task.end_position(), joint.end_position());
+    ASSERT_EQ(task.via_points().size(), joint.via_points().size());
+    for (size_t v = 0; v < task.via_points().size(); ++v)
+      EXPECT_EQ(task.via_points()[v].target_position, joint.via_points()[v].target_position);
+    EXPECT_EQ(task.dmp().weights(), joint.dmp().weights());
+  }
+}
+
+TEST(TaskToml, CostSpaceWeightsAndTolerances) {
+  std::string text = pi2kcca::preset_toml("scara-two-via-task");
+  text = edit(text, "via = 1e14", "via = 2e13");
+  text = edit(text, "[success]\n", "[success]\norientation_deg = 3.5\n");
+  text = edit(text, "end_velocity = 1e3", "end_velocity = 5.0\njoint_limits = 7.0");
+  const Task task = Task::from_toml(text);
+  const auto& cost = dynamic_cast<const pi2kcca::TaskSpaceCost&>(task.cost());
+  EXPECT_EQ(cost.weights().via, 2e13);
+  EXPECT_EQ(cost.weights().end_velocity, 5.0);
+  EXPECT_EQ(cost.weights().joint_limits, 7.0);
+  EXPECT_EQ(cost.weights().velocity_limits, 0.0);
+  EXPECT_EQ(task.tolerances().via_mm, 1.0);
+  EXPECT_EQ(task.tolerances().end_mm, 5.0);
+  EXPECT_EQ(task.tolerances().orientation_deg, 3.5);
+  // The paper's preset: joint space, the library's default tolerances.
+  const Task joint = pi2kcca::load_task("scara-two-via");
+  EXPECT_EQ(joint.tolerances().via_mm, pi2kcca::Tolerances{}.via_mm);
+  EXPECT_EQ(joint.tolerances().end_mm, pi2kcca::Tolerances{}.end_mm);
+}
+
+TEST(TaskToml, CostSpaceErrorsNameTheKey) {
+  const std::string joint = pi2kcca::preset_toml("scara-two-via");
+  const std::string task = pi2kcca::preset_toml("scara-two-via-task");
+  EXPECT_NE(error_of(edit(task, "space = \"task\"", "space = \"cartesian\""))
+                .find("[cost] space must be \"joint\""),
+            std::string::npos);
+  EXPECT_NE(error_of(edit(joint, "end = 1e3", "end = 1e3\nend_velocity = 1.0"))
+                .find("[cost] end_velocity is a weight of the task-space cost"),
+            std::string::npos);
+  EXPECT_NE(error_of(edit(task, "end_mm = 5.0", "end_mm = 0.0"))
+                .find("[success] end_mm must be > 0, got 0"),
+            std::string::npos);
+  EXPECT_NE(error_of(edit(task, "end_mm = 5.0", "end_cm = 5.0")).find("unknown key 'end_cm'"),
+            std::string::npos);
+  const std::string rpy = "time = 1.8\nrpy = [0.0, 0.0, 0.5]";
+  EXPECT_NE(error_of(edit(joint, "time = 1.8", rpy)).find("used only by the task-space cost"),
+            std::string::npos);
+  EXPECT_NE(error_of(edit(task, "time = 1.8", "time = 1.8\nrpy = [0.0, 0.5]"))
+                .find("rpy must have 3 entries"),
+            std::string::npos);
+}
+
+TEST(TaskReports, ViaOrientationIsMeasuredAndPartOfSuccess) {
+  // The SCARA tool turns about z by q1 + q2 + q3 (q3 is the tool's rotation; q4 is locked).
+  std::string text = pi2kcca::preset_toml("scara-one-via-task");
+  text = edit(text, "time = 1.8", "time = 1.8\nrpy = [0.0, 0.0, 0.7]");
+  const Task task = Task::from_toml(text);
+  ASSERT_TRUE(task.via_points()[0].rotation.has_value());
+  // Pose IK met the orientation too: the via configuration turns the tool by 0.7 rad.
+  const Eigen::VectorXd& q = task.via_points()[0].q;
+  pi2kcca::KinematicsSolver solver(task.chain());
+  const Eigen::Matrix4d pose = solver.forward_kinematics(q);
+  EXPECT_NEAR(std::atan2(pose(1, 0), pose(0, 0)), 0.7, 1e-5);
+  // A trajectory holding the via configuration: 0 mm, 0 degrees at the via point.
+  const pi2kcca::TipErrors at_via = task.tip_errors(constant_trajectory(task, q));
+  EXPECT_LT(at_via.via_mm[0], 1e-3);
+  EXPECT_LT(at_via.via_orientation_deg[0], 1e-3);
+  // Turning the last joint by 0.1 rad moves nothing of the position and 5.73 degrees of the
+  // orientation, beyond the default 2-degree tolerance.
+  Eigen::VectorXd turned = q;
+  turned[2] += 0.1;
+  const pi2kcca::TipErrors off = task.tip_errors(constant_trajectory(task, turned));
+  EXPECT_LT(off.via_mm[0], 1e-3);
+  // (to the IK's orientation tolerance, 1e-6 rad = 5.7e-5 degrees)
+  EXPECT_NEAR(off.via_orientation_deg[0], 0.1 * 180.0 / M_PI, 6e-5);
+  EXPECT_FALSE(off.within_tolerances);
+  // The paper's preset has no orientation: NaN.
+  const Task plain = pi2kcca::load_task("scara-one-via-task");
+  EXPECT_TRUE(std::isnan(plain.tip_errors(plain.dmp().weights()).via_orientation_deg[0]));
+}
+
+TEST(TaskReports, WithinTolerancesFollowsTheMillimetres) {
+  const Task task = pi2kcca::load_task("scara-one-via-task");
+  // Holding the via configuration misses the end point (by the distance between them) only.
+  const pi2kcca::TipErrors at_via =
+      task.tip_errors(constant_trajectory(task, task.via_points()[0].q));
+  EXPECT_LT(at_via.via_mm[0], 1e-3);
+  // (to the IK's position tolerance, 1e-3 mm)
+  EXPECT_NEAR(at_via.end_mm,
+              1000.0 * (task.via_points()[0].target_position - task.end_position()).norm(), 1e-3);
+  EXPECT_FALSE(at_via.within_tolerances);
+  std::string text = pi2kcca::preset_toml("scara-one-via-task");
+  text = edit(text, "end_mm = 5.0", "end_mm = " + std::to_string(at_via.end_mm + 0.01));
+  EXPECT_TRUE(Task::from_toml(text).tip_errors(constant_trajectory(task, task.via_points()[0].q))
+                  .within_tolerances);
 }
 
 TEST(TaskPresets, PaperNumbers) {
@@ -215,7 +337,8 @@ TEST(TaskToml, EditedCopyOfAPresetLoads) {
   ASSERT_EQ(task.via_points().size(), 1u);
   EXPECT_DOUBLE_EQ(task.via_points()[0].time, 2.5);
   EXPECT_EQ(task.via_points()[0].step, 250);
-  EXPECT_EQ(task.cost().via_steps(), std::vector<int>{250});
+  EXPECT_EQ(dynamic_cast<const pi2kcca::ViaPointCost&>(task.cost()).via_steps(),
+            std::vector<int>{250});
   EXPECT_EQ(task.iterations(), 12);
   EXPECT_EQ(task.toml(), text);
 }

@@ -12,6 +12,8 @@
 #include "pi2kcca/kcca/kcca.hpp"
 #include "pi2kcca/kcca/kernels.hpp"
 #include "pi2kcca/kcca/prediction.hpp"
+#include "pi2kcca/cost/cost.hpp"
+#include "pi2kcca/cost/task_space_cost.hpp"
 #include "pi2kcca/cost/via_point_cost.hpp"
 #include "pi2kcca/pi2/optimizer.hpp"
 #include "pi2kcca/pi2/pi2_update.hpp"

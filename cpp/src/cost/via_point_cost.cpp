@@ -53,7 +53,7 @@ template <int Dofs>
   for (int k = 0; k < rollouts; ++k) costs[k * stride + steps - 1] = 0.0;
 }
 
-PI2KCCA_HOT_LOOP void immediate_costs(int steps, int rollouts, int dofs, int columns,
+PI2KCCA_HOT_LOOP void immediate_costs_kernel(int steps, int rollouts, int dofs, int columns,
                                       const double* __restrict ydd, const double* __restrict af,
                                       double w_acc, double w_f, double* __restrict costs,
                                       std::ptrdiff_t stride) {
@@ -78,18 +78,42 @@ PI2KCCA_HOT_LOOP void immediate_costs(int steps, int rollouts, int dofs, int col
 
 }  // namespace
 
+namespace detail {
+
+// Not itself a target_clones function: a declaration in a header would have to carry the
+// attribute too. The kernel it calls is the cloned one.
+void immediate_costs(int steps, int rollouts, int dofs, int columns, const double* ydd,
+                     const double* af, double w_acc, double w_f, double* costs,
+                     std::ptrdiff_t stride) {
+  immediate_costs_kernel(steps, rollouts, dofs, columns, ydd, af, w_acc, w_f, costs, stride);
+}
+
+void check_batch(const Cost& cost, const DmpRollout& rollouts,
+                 const Eigen::Ref<RowMatrixXd>& costs) {
+  require(rollouts.n_dofs() == cost.n_dofs(), "the roll-outs have ", rollouts.n_dofs(),
+          " joints, the cost ", cost.n_dofs());
+  require(rollouts.n_steps() == cost.n_steps(), "the roll-outs have ", rollouts.n_steps(),
+          " steps, the cost ", cost.n_steps());
+  require(costs.cols() == cost.n_steps() && costs.rows() <= rollouts.batch_size(),
+          "costs must be (K, N) with K <= ", rollouts.batch_size(), " and N = ", cost.n_steps());
+}
+
+}  // namespace detail
+
 void ViaPointCost::evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd,
                                  const RowMatrixXd& ydd, const RowMatrixXd& af, int rollouts,
                                  double* costs, Eigen::Index stride, CostBreakdown* parts) const {
   const int steps = n_steps(), dofs = n_dofs(), columns = static_cast<int>(ydd.cols());
   const double w_acc = 0.5 * weights_.acceleration, w_f = 0.5 * weights_.forcing;
-  immediate_costs(steps, rollouts, dofs, columns, ydd.data(), af.data(), w_acc, w_f, costs,
-                  stride);
+  detail::immediate_costs(steps, rollouts, dofs, columns, ydd.data(), af.data(), w_acc, w_f, costs,
+                          stride);
   if (parts) {  // the immediate cost's two parts, each from the same kernel (one roll-out)
     Eigen::VectorXd part(steps);
-    immediate_costs(steps, 1, dofs, columns, ydd.data(), af.data(), w_acc, 0.0, part.data(), 0);
+    detail::immediate_costs(steps, 1, dofs, columns, ydd.data(), af.data(), w_acc, 0.0,
+                            part.data(), 0);
     parts->acceleration += part.sum();
-    immediate_costs(steps, 1, dofs, columns, ydd.data(), af.data(), 0.0, w_f, part.data(), 0);
+    detail::immediate_costs(steps, 1, dofs, columns, ydd.data(), af.data(), 0.0, w_f,
+                            part.data(), 0);
     parts->forcing += part.sum();
   }
   for (int k = 0; k < rollouts; ++k) {
@@ -116,12 +140,7 @@ void ViaPointCost::evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd,
 }
 
 void ViaPointCost::evaluate(const DmpRollout& rollouts, Eigen::Ref<RowMatrixXd> costs) const {
-  require(rollouts.n_dofs() == n_dofs(), "the roll-outs have ", rollouts.n_dofs(),
-          " joints, the cost ", n_dofs());
-  require(rollouts.n_steps() == n_steps(), "the roll-outs have ", rollouts.n_steps(),
-          " steps, the cost ", n_steps());
-  require(costs.cols() == n_steps() && costs.rows() <= rollouts.batch_size(),
-          "costs must be (K, N) with K <= ", rollouts.batch_size(), " and N = ", n_steps());
+  detail::check_batch(*this, rollouts, costs);
   evaluate_rows(rollouts.positions(), rollouts.velocities(), rollouts.accelerations(),
                 rollouts.forcing(), static_cast<int>(costs.rows()), costs.data(),
                 costs.outerStride(), nullptr);

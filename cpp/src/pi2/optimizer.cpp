@@ -50,7 +50,7 @@ bool is_kcca(Algorithm a) { return a == Algorithm::kPi2Kcca || a == Algorithm::k
 
 }  // namespace
 
-Optimizer::Optimizer(const Dmp& dmp, const ViaPointCost& cost, const OptimizerConfig& config)
+Optimizer::Optimizer(const Dmp& dmp, const Cost& cost, const OptimizerConfig& config)
     : config_(validated(config)), time_varying_(config.time_varying_noise),
       update_(dmp.basis_matrix(cost.grid()), dmp.n_dofs(), config_.n_rollouts, config_.n_elites,
               config_.softmax, config_.control_cost),
@@ -58,7 +58,7 @@ Optimizer::Optimizer(const Dmp& dmp, const ViaPointCost& cost, const OptimizerCo
   require(cost.n_dofs() == dmp.n_dofs(), "the cost has ", cost.n_dofs(), " joints, the DMP ",
           dmp.n_dofs());
   const int K = config.n_rollouts, D = dmp.n_dofs(), M = dmp.n_basis(), N = cost.n_steps();
-  task_.reset(new Task{dmp, cost, DmpRollout(dmp, cost.grid(), K + 1),
+  task_.reset(new Task{dmp, cost.clone(), DmpRollout(dmp, cost.grid(), K + 1),
                        RowMatrixXd::Zero(K + 1, N),
                        Eigen::MatrixXd::Zero(M, (time_varying_ ? N : 1) * (K + 1) * D)});
   initialise(dmp.weights());
@@ -249,7 +249,7 @@ void Optimizer::step() {
     for (int i = 0; i < N; ++i) task.weights.middleCols((K * N + i) * D, D) = mean_.transpose();
     task.rollouts.run_time_varying(task.weights);
   }
-  task.cost.evaluate(task.rollouts, task.costs);
+  task.cost->evaluate(task.rollouts, task.costs);
   // Finite weights can still roll out to inf (exploration near 1e154 and up): say so here, in
   // terms of the task, rather than as costs the caller never passed.
   // (The message is built only on failure: a std::string of it would allocate every step.)
@@ -262,8 +262,8 @@ void Optimizer::step() {
 
 double Optimizer::evaluate_mean() {
   require(has_task(), "evaluate_mean() needs a built-in task");
-  const Trajectory trajectory = task_->dmp.rollout(mean_, task_->cost.grid());
-  return task_->cost.evaluate(trajectory).sum();
+  const Trajectory trajectory = task_->dmp.rollout(mean_, task_->cost->grid());
+  return task_->cost->evaluate(trajectory).sum();
 }
 
 }  // namespace pi2kcca

@@ -347,6 +347,16 @@ Eigen::Vector3d KinematicsSolver::position(const Eigen::VectorXd& q, const std::
   return Eigen::Vector3d(frame_.p.x(), frame_.p.y(), frame_.p.z());
 }
 
+void KinematicsSolver::tip_pose(const double* q, Eigen::Vector3d& position,
+                                Eigen::Matrix3d* rotation) {
+  q_.data = Eigen::Map<const Eigen::VectorXd>(q, n_joints());
+  kdl_->fk.JntToCart(q_, frame_);
+  position << frame_.p.x(), frame_.p.y(), frame_.p.z();
+  if (rotation)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) (*rotation)(r, c) = frame_.M(r, c);
+}
+
 RowMatrixXd KinematicsSolver::positions(const RowMatrixXd& trajectory, const std::string& link) {
   if (trajectory.cols() != n_joints())
     fail("trajectory must have ", n_joints(), " columns (joints ", join_names(chain_.joint_names()),

@@ -1,6 +1,9 @@
 #include "pi2kcca/tasks/task.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
+#include <limits>
 #include <sstream>
 #include <utility>
 
@@ -19,7 +22,7 @@ struct Task::Parts {
   std::vector<TaskViaPoint> via_points;
   Demonstration demonstration;
   Dmp dmp;
-  ViaPointCost cost;
+  std::shared_ptr<const Cost> cost;
 };
 
 namespace {
@@ -79,6 +82,7 @@ Eigen::VectorXd resolve_point(KinematicsSolver& solver, const TaskPoint& point,
   check_joint_values(chain, reference, what + " reference");
   IkTarget target;
   target.position = *point.position;
+  target.rotation = point.rotation;
   // The defaults of IkOptions: a fixed seed, so that the same file always gives the same task.
   const IkResult result = solver.solve_ik(target, reference);
   if (!result.success)
@@ -161,6 +165,7 @@ Task::Parts Task::build(const TaskConfig& config) {
     point.step =
         in_context(source, "", [&] { return grid.index_of(spec.time, (what + " time").c_str()); });
     point.position = spec.point.position;
+    point.rotation = spec.point.rotation;
     point.q = in_context(source, "", [&] {
       const Eigen::VectorXd reference = demonstration.positions.row(point.step).transpose();
       return resolve_point(solver, spec.point, reference, what, point.target_position);
@@ -180,8 +185,15 @@ Task::Parts Task::build(const TaskConfig& config) {
   Dmp dmp(start_q, end_q, fitted.tau(), fitted.alpha_y(), fitted.beta_y(), fitted.alpha_x(),
           fitted.centres(), fitted.widths(), fitted.weights());
 
-  ViaPointCost cost = in_context(
-      source, "[cost]", [&] { return ViaPointCost(grid, end_q, joint_via, config.weights); });
+  std::shared_ptr<const Cost> cost = in_context(source, "[cost]", [&]() -> std::shared_ptr<const Cost> {
+    if (config.cost_space == CostSpace::kJoint)
+      return std::make_shared<ViaPointCost>(grid, end_q, joint_via, config.weights);
+    std::vector<TaskSpaceViaPoint> tool_via;
+    for (const TaskViaPoint& point : via_points)
+      tool_via.push_back({point.time, point.target_position, point.rotation});
+    return std::make_shared<TaskSpaceCost>(chain, grid, end_position, tool_via,
+                                           config.task_weights);
+  });
   require(config.iterations >= 1 && config.repeats >= 1 && config.exploration > 0.0, source,
           ": [learning] needs iterations >= 1, repeats >= 1 and exploration > 0");
 
@@ -255,18 +267,49 @@ TaskReport Task::evaluate(const Trajectory& t) const {
   require_finite(t.velocities, "trajectory velocities");
 
   TaskReport report;
-  report.cost_breakdown = cost_.breakdown(t);
+  report.cost_breakdown = cost_->breakdown(t);
   report.cost = report.cost_breakdown.total();
-  KinematicsSolver solver(chain_);
-  for (const TaskViaPoint& via : via_points_) {
-    const Eigen::VectorXd q = t.positions.row(via.step).transpose();
-    report.via_errors_mm.push_back(1000.0 * (solver.position(q) - via.target_position).norm());
-  }
-  const Eigen::VectorXd last = t.positions.row(steps - 1).transpose();
-  report.end_error_mm = 1000.0 * (solver.position(last) - end_position_).norm();
+  TipErrors errors = tip_errors(t);
+  report.via_errors_mm = std::move(errors.via_mm);
+  report.via_orientation_errors_deg = std::move(errors.via_orientation_deg);
+  report.end_error_mm = errors.end_mm;
+  report.within_tolerances = errors.within_tolerances;
   report.joint_limit_violations = find_limit_violations(chain_, grid_, t.positions);
   report.velocity_limit_violations = find_velocity_violations(chain_, grid_, t.velocities);
   return report;
+}
+
+TipErrors Task::tip_errors(const Trajectory& t) const {
+  const int steps = grid_.n_steps(), n = n_joints();
+  require_shape(t.positions, steps, n, "trajectory positions (N x n)");
+  require_finite(t.positions, "trajectory positions");
+  constexpr double kDegreesPerRadian = 180.0 / 3.14159265358979323846;
+  TipErrors errors;
+  KinematicsSolver solver(chain_);
+  Eigen::Vector3d p;
+  Eigen::Matrix3d r;
+  bool within = true;
+  for (const TaskViaPoint& via : via_points_) {
+    solver.tip_pose(&t.positions(via.step, 0), p, &r);
+    errors.via_mm.push_back(1000.0 * (p - via.target_position).norm());
+    within = within && errors.via_mm.back() <= config_.tolerances.via_mm;
+    double angle = std::numeric_limits<double>::quiet_NaN();
+    if (via.rotation) {
+      // The angle of R_v^T R from its trace, clamped against rounding just outside [-1, 1].
+      const double c = std::clamp((via.rotation->cwiseProduct(r).sum() - 1.0) / 2.0, -1.0, 1.0);
+      angle = std::acos(c) * kDegreesPerRadian;
+      within = within && angle <= config_.tolerances.orientation_deg;
+    }
+    errors.via_orientation_deg.push_back(angle);
+  }
+  solver.tip_pose(&t.positions(steps - 1, 0), p);
+  errors.end_mm = 1000.0 * (p - end_position_).norm();
+  errors.within_tolerances = within && errors.end_mm <= config_.tolerances.end_mm;
+  return errors;
+}
+
+TipErrors Task::tip_errors(const Eigen::MatrixXd& weights) const {
+  return tip_errors(dmp_.rollout(weights, grid_));
 }
 
 RowMatrixXd Task::end_effector_path(const RowMatrixXd& positions) const {

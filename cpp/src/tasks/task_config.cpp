@@ -229,7 +229,22 @@ TaskPoint read_point(const Section& s) {
 const std::vector<std::string> kPointKeys = {"q", "position", "position_cm", "position_mm",
                                              "reference"};
 
+// Roll, pitch and yaw (rad) about the fixed x, y and z axes, as URDF's rpy: R = Rz Ry Rx.
+Eigen::Matrix3d rotation_from_rpy(const Eigen::Vector3d& rpy) {
+  const double cr = std::cos(rpy[0]), sr = std::sin(rpy[0]), cp = std::cos(rpy[1]),
+               sp = std::sin(rpy[1]), cy = std::cos(rpy[2]), sy = std::sin(rpy[2]);
+  Eigen::Matrix3d r;
+  r << cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,  //
+      sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,   //
+      -sp, cp * sr, cp * cr;
+  return r;
+}
+
 }  // namespace
+
+std::string cost_space_name(CostSpace space) {
+  return space == CostSpace::kTask ? "task" : "joint";
+}
 
 TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
                            const std::string& source) {
@@ -271,7 +286,8 @@ TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
 
   const Section top(document, "", source,
                     {"format", "format_version", "name", "description", "robot", "movement",
-                     "start", "end", "via", "cost", "demonstration", "dmp", "learning"});
+                     "start", "end", "via", "cost", "success", "demonstration", "dmp",
+                     "learning"});
   config.name = top.optional_string("name").value_or("");
   config.description = top.optional_string("description").value_or("");
   if (config.description.find('\n') != std::string::npos)
@@ -332,6 +348,56 @@ TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
   config.end = read_point(
       Section(top.required_table("end", "where the movement ends"), "[end]", source, kPointKeys));
 
+  if (const toml::table* cost = top.optional_table("cost")) {
+    const Section s(*cost, "[cost]", source,
+                    {"space", "acceleration", "forcing", "via", "end", "orientation",
+                     "end_velocity", "joint_limits", "velocity_limits"});
+    if (const std::optional<std::string> space = s.optional_string("space")) {
+      if (*space == "joint") {
+        config.cost_space = CostSpace::kJoint;
+      } else if (*space == "task") {
+        config.cost_space = CostSpace::kTask;
+      } else {
+        s.fail_at(s.node("space"), "[cost] space must be \"joint\" (Eq. (17) on joint-space "
+                  "via points) or \"task\" (via and end points for the tool), got \"", *space,
+                  "\"");
+      }
+    }
+    const bool task = config.cost_space == CostSpace::kTask;
+    TaskSpaceWeights& t = config.task_weights;
+    const std::pair<const char*, double*> weights[] = {
+        {"acceleration", task ? &t.acceleration : &config.weights.acceleration},
+        {"forcing", task ? &t.forcing : &config.weights.forcing},
+        {"via", task ? &t.via : &config.weights.via},
+        {"end", task ? &t.end : &config.weights.end},
+        {"orientation", task ? &t.orientation : nullptr},
+        {"end_velocity", task ? &t.end_velocity : nullptr},
+        {"joint_limits", task ? &t.joint_limits : nullptr},
+        {"velocity_limits", task ? &t.velocity_limits : nullptr}};
+    for (const auto& [key, target] : weights) {
+      const std::optional<double> value = s.optional_number(key);
+      if (!value) continue;
+      if (!target)
+        s.fail_at(s.node(key), s.key_name(key), " is a weight of the task-space cost; this task "
+                  "uses Eq. (17) in joint space (set space = \"task\" to use it)");
+      if (*value < 0.0) s.fail_at(s.node(key), s.key_name(key), " must be >= 0, got ", *value);
+      *target = *value;
+    }
+  }
+
+  if (const toml::table* success = top.optional_table("success")) {
+    const Section s(*success, "[success]", source, {"via_mm", "end_mm", "orientation_deg"});
+    for (const auto& [key, target] :
+         {std::pair{"via_mm", &config.tolerances.via_mm},
+          std::pair{"end_mm", &config.tolerances.end_mm},
+          std::pair{"orientation_deg", &config.tolerances.orientation_deg}}) {
+      const std::optional<double> value = s.optional_number(key);
+      if (!value) continue;
+      if (*value <= 0.0) s.fail_at(s.node(key), s.key_name(key), " must be > 0, got ", *value);
+      *target = *value;
+    }
+  }
+
   if (const toml::node* via = top.node("via")) {
     const toml::array* list = via->as_array();
     if (!list || !list->is_array_of_tables())
@@ -339,6 +405,7 @@ TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
                   type_name(*via));
     std::vector<std::string> keys = kPointKeys;
     keys.insert(keys.begin(), "time");
+    keys.push_back("rpy");
     for (size_t v = 0; v < list->size(); ++v) {
       const Section s(*(*list)[v].as_table(), "[[via]] " + std::to_string(v + 1), source, keys);
       TaskViaSpec spec;
@@ -352,22 +419,19 @@ TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
         s.fail_at(s.node("time"), "via points must be listed in time order: ", s.label(), " at ",
                   spec.time, " s comes after [[via]] ", v, " at ", config.via.back().time, " s");
       spec.point = read_point(s);
+      if (const std::optional<Eigen::VectorXd> rpy = s.optional_numbers("rpy")) {
+        if (rpy->size() != 3)
+          s.fail_at(s.node("rpy"), s.key_name("rpy"), " must have 3 entries (roll, pitch, yaw, "
+                    "rad), got ", rpy->size());
+        if (config.cost_space != CostSpace::kTask)
+          s.fail_at(s.node("rpy"), s.key_name("rpy"), " (the tool's orientation) is used only "
+                    "by the task-space cost; set [cost] space = \"task\"");
+        if (spec.point.q)
+          s.fail_at(s.node("rpy"), s.key_name("rpy"), " needs a Cartesian point (position, "
+                    "position_cm or position_mm), but ", s.label(), " is given in joint space (q)");
+        spec.point.rotation = rotation_from_rpy(*rpy);
+      }
       config.via.push_back(std::move(spec));
-    }
-  }
-
-  if (const toml::table* cost = top.optional_table("cost")) {
-    const Section s(*cost, "[cost]", source, {"acceleration", "forcing", "via", "end"});
-    const std::pair<const char*, double*> weights[] = {
-        {"acceleration", &config.weights.acceleration},
-        {"forcing", &config.weights.forcing},
-        {"via", &config.weights.via},
-        {"end", &config.weights.end}};
-    for (const auto& [key, target] : weights) {
-      const std::optional<double> value = s.optional_number(key);
-      if (!value) continue;
-      if (*value < 0.0) s.fail_at(s.node(key), s.key_name(key), " must be >= 0, got ", *value);
-      *target = *value;
     }
   }
 

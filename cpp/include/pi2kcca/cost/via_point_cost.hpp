@@ -9,10 +9,12 @@
 
 #include <Eigen/Core>
 
+#include <memory>
 #include <vector>
 
 #include "pi2kcca/common/checks.hpp"
 #include "pi2kcca/common/time_grid.hpp"
+#include "pi2kcca/cost/cost.hpp"
 #include "pi2kcca/dmp/dmp.hpp"
 
 namespace pi2kcca {
@@ -31,21 +33,15 @@ struct ViaPoint {
   Eigen::VectorXd position;
 };
 
-/// The parts of Eq. (17), summed over time and joints, for reporting.
-struct CostBreakdown {
-  double acceleration = 0, forcing = 0, via = 0, end = 0;
-  double total() const { return acceleration + forcing + via + end; }
-};
-
-class ViaPointCost {
+class ViaPointCost final : public Cost {
  public:
   /// `goal` (D) is y_g of Eq. (17). Via times must lie on the grid inside the movement.
   ViaPointCost(const TimeGrid& grid, const Eigen::VectorXd& goal,
                const std::vector<ViaPoint>& via_points, const CostWeights& weights = {});
 
-  int n_dofs() const { return static_cast<int>(goal_.size()); }
-  int n_steps() const { return grid_.n_steps(); }
-  const TimeGrid& grid() const { return grid_; }
+  std::unique_ptr<Cost> clone() const override { return std::make_unique<ViaPointCost>(*this); }
+  int n_dofs() const override { return static_cast<int>(goal_.size()); }
+  const TimeGrid& grid() const override { return grid_; }
   const Eigen::VectorXd& goal() const { return goal_; }
   const std::vector<ViaPoint>& via_points() const { return via_points_; }
   /// The grid step of each via point.
@@ -54,11 +50,11 @@ class ViaPointCost {
 
   /// Per-step costs of the first `costs.rows()` roll-outs of a batch: costs is K x N, row k.
   /// Allocates nothing.
-  void evaluate(const DmpRollout& rollouts, Eigen::Ref<RowMatrixXd> costs) const;
+  void evaluate(const DmpRollout& rollouts, Eigen::Ref<RowMatrixXd> costs) const override;
   /// The same for one trajectory: (N).
-  Eigen::VectorXd evaluate(const Trajectory& trajectory) const;
-  /// Eq. (17)'s parts for one trajectory.
-  CostBreakdown breakdown(const Trajectory& trajectory) const;
+  Eigen::VectorXd evaluate(const Trajectory& trajectory) const override;
+  /// Eq. (17)'s parts for one trajectory (`limits` is 0).
+  CostBreakdown breakdown(const Trajectory& trajectory) const override;
 
  private:
   // The per-step costs of the first `rollouts` roll-outs from buffers laid out as DmpRollout's

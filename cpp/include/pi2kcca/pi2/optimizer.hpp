@@ -16,7 +16,7 @@
 
 #include "pi2kcca/cma/covariance_update.hpp"
 #include "pi2kcca/common/checks.hpp"
-#include "pi2kcca/cost/via_point_cost.hpp"
+#include "pi2kcca/cost/cost.hpp"
 #include "pi2kcca/dmp/dmp.hpp"
 #include "pi2kcca/kcca/outer_loop.hpp"
 #include "pi2kcca/pi2/pi2_update.hpp"
@@ -74,8 +74,9 @@ struct IterationRecord {
 class Optimizer {
  public:
   /// An optimiser that drives the built-in task itself: DMP (its weights are the initial mean)
-  /// and cost. step() is available.
-  Optimizer(const Dmp& dmp, const ViaPointCost& cost, const OptimizerConfig& config);
+  /// and cost (Eq. (17), the task-space cost or a user's own; the optimiser keeps a copy).
+  /// step() is available.
+  Optimizer(const Dmp& dmp, const Cost& cost, const OptimizerConfig& config);
   /// An optimiser for an external evaluator: initial weights (D x M) and the basis matrix of
   /// the DMP on the evaluator's time grid (N x M, Dmp::basis_matrix). ask()/tell() only.
   Optimizer(const Eigen::MatrixXd& initial_weights, const RowMatrixXd& basis,
@@ -100,7 +101,7 @@ class Optimizer {
             double noise_free_cost = std::numeric_limits<double>::quiet_NaN());
   /// One whole iteration on the built-in task, in C++. Allocates nothing.
   void step();
-  /// J (Eq. (17) total) of the current mean on the built-in task.
+  /// J (the cost's total) of the current mean on the built-in task.
   double evaluate_mean();
 
   /// Current mean weights (D x M).
@@ -125,7 +126,7 @@ class Optimizer {
  private:
   struct Task {
     Dmp dmp;
-    ViaPointCost cost;
+    std::unique_ptr<Cost> cost;
     DmpRollout rollouts;  // K + 1: the samples, then the mean
     RowMatrixXd costs;    // (K + 1) x N
     Eigen::MatrixXd weights;  // M x ((K + 1) D)

@@ -100,6 +100,10 @@ class KinematicsSolver {
   Eigen::Vector3d position(const Eigen::VectorXd& q, const std::string& link = "");
   /// Positions of `link` along a joint trajectory (N x n): N x 3, m.
   RowMatrixXd positions(const RowMatrixXd& trajectory, const std::string& link = "");
+  /// The tip's position (m) and, if `rotation` is not null, orientation at the n joint values
+  /// starting at `q`: the hot path of TaskSpaceCost. No checks and no allocation; the caller
+  /// makes sure that `q` points at n finite values.
+  void tip_pose(const double* q, Eigen::Vector3d& position, Eigen::Matrix3d* rotation = nullptr);
   /// Geometric Jacobian of `link` at q (n): 6 x n, see the conventions above. Joints beyond the
   /// link have zero columns.
   Eigen::MatrixXd jacobian(const Eigen::VectorXd& q, const std::string& link = "");

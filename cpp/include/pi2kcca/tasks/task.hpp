@@ -10,12 +10,15 @@
 // violations of the joint and velocity limits. See docs/tasks.md.
 
 #include <Eigen/Core>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "pi2kcca/common/checks.hpp"
 #include "pi2kcca/common/time_grid.hpp"
+#include "pi2kcca/cost/cost.hpp"
+#include "pi2kcca/cost/task_space_cost.hpp"
 #include "pi2kcca/cost/via_point_cost.hpp"
 #include "pi2kcca/dmp/demonstration.hpp"
 #include "pi2kcca/dmp/dmp.hpp"
@@ -37,6 +40,22 @@ struct TaskViaPoint {
   /// Where the tip should be (m): `position` if given, else the forward kinematics of q. The
   /// Cartesian via error of a report is measured from this.
   Eigen::Vector3d target_position = Eigen::Vector3d::Zero();
+  /// The tool's orientation there (task-space tasks whose file gives `rpy`); unset: position only.
+  std::optional<Eigen::Matrix3d> rotation;
+};
+
+/// How far the tool is from where the task wants it, and whether that is within the task's
+/// tolerances (TaskConfig::tolerances).
+struct TipErrors {
+  /// Distance (mm) of the tool from each via point at its time.
+  std::vector<double> via_mm;
+  /// Angle (degrees) between the tool's and each via point's orientation; NaN for a via point
+  /// without one.
+  std::vector<double> via_orientation_deg;
+  /// Distance (mm) of the tool at the last step from the end point.
+  double end_mm = 0.0;
+  /// Every via point, the end point and every via orientation within the tolerances.
+  bool within_tolerances = false;
 };
 
 /// A stretch of consecutive steps where one joint is beyond one of its limits.
@@ -68,6 +87,10 @@ struct TaskReport {
   std::vector<double> via_errors_mm;
   /// Cartesian distance (mm) of the tip at the last step from the end point.
   double end_error_mm = 0.0;
+  /// Orientation error (degrees) at each via point; NaN where the point gives no orientation.
+  std::vector<double> via_orientation_errors_deg;
+  /// Whether the errors above are all within the task's tolerances.
+  bool within_tolerances = false;
   /// Position-limit and velocity-limit violations; empty when there are none.
   std::vector<LimitViolation> joint_limit_violations;
   std::vector<LimitViolation> velocity_limit_violations;
@@ -118,8 +141,12 @@ class Task {
   /// start_q and has end_q as its goal.
   const Demonstration& demonstration() const { return demonstration_; }
   const Dmp& dmp() const { return dmp_; }
-  /// Eq. (17) with the joint-space via points and end_q as y_g.
-  const ViaPointCost& cost() const { return cost_; }
+  /// The cost the task learns with: Eq. (17) with the joint-space via points and end_q as y_g
+  /// (a ViaPointCost), or the task-space cost on the via and end points' tool positions (a
+  /// TaskSpaceCost), as the file's `[cost] space` says.
+  const Cost& cost() const { return *cost_; }
+  CostSpace cost_space() const { return config_.cost_space; }
+  const Tolerances& tolerances() const { return config_.tolerances; }
 
   int iterations() const { return config_.iterations; }
   int repeats() const { return config_.repeats; }
@@ -128,6 +155,10 @@ class Task {
   /// The report of a trajectory on the task's grid (N x n). Thread-safe: each call makes its own
   /// kinematics workspace (this is not a hot path).
   TaskReport evaluate(const Trajectory& trajectory) const;
+  /// The tool's errors at the via points and the end, by forward kinematics of a trajectory on
+  /// the task's grid (N x n), or of the movement of the task's DMP with `weights` (D x M).
+  TipErrors tip_errors(const Trajectory& trajectory) const;
+  TipErrors tip_errors(const Eigen::MatrixXd& weights) const;
   /// The tip's positions (N x 3, m) along joint positions (N x n) or a trajectory.
   RowMatrixXd end_effector_path(const RowMatrixXd& positions) const;
   RowMatrixXd end_effector_path(const Trajectory& trajectory) const;
@@ -149,7 +180,9 @@ class Task {
   std::vector<TaskViaPoint> via_points_;
   Demonstration demonstration_;
   Dmp dmp_;
-  ViaPointCost cost_;
+  // Shared by copies of the task: a cost is constant (the task-space cost's kinematics
+  // workspace is guarded inside it).
+  std::shared_ptr<const Cost> cost_;
 };
 
 /// The preset tasks shipped with pi2kcca (the paper's three), sorted.

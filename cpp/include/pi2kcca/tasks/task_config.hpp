@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "pi2kcca/cost/task_space_cost.hpp"
 #include "pi2kcca/cost/via_point_cost.hpp"
 #include "pi2kcca/dmp/demonstration.hpp"
 #include "pi2kcca/dmp/dmp.hpp"
@@ -44,6 +45,9 @@ struct TaskPoint {
   /// For a Cartesian point: the configuration (n) inverse kinematics should stay near, which
   /// picks the branch. Unset means the default of its kind (see docs/tasks.md).
   std::optional<Eigen::VectorXd> reference;
+  /// For a Cartesian via point of a task-space task: the tool's orientation there (a rotation
+  /// matrix, from the file's `rpy`); unset means position only.
+  std::optional<Eigen::Matrix3d> rotation;
 };
 
 /// A via point as written: the point and the time (s) the movement should pass it.
@@ -57,6 +61,26 @@ enum class DemonstrationKind {
   kMinimumJerk,
   /// A recorded CSV (a time column, one column per joint), resampled to dt.
   kCsv,
+};
+
+/// Which cost a task learns with (the file's `[cost] space`).
+enum class CostSpace {
+  /// The paper's Eq. (17): via and end points as joint configurations (ViaPointCost).
+  kJoint,
+  /// Via and end points for the tool, by forward kinematics (TaskSpaceCost).
+  kTask,
+};
+
+/// "joint" or "task".
+std::string cost_space_name(CostSpace space);
+
+/// When a movement counts as a success (the file's `[success]`): the tool within these
+/// distances of every via point (at its time) and of the end point (at the last step), and
+/// within the angle of every via orientation. The defaults are documented in docs/tasks.md.
+struct Tolerances {
+  double via_mm = 2.0;
+  double end_mm = 10.0;
+  double orientation_deg = 2.0;
 };
 
 /// Everything a task file says, with defaults filled in and relative paths resolved.
@@ -82,8 +106,14 @@ struct TaskConfig {
 
   TaskPoint start, end;
   std::vector<TaskViaSpec> via;
-  /// The weights of Eq. (17); the paper's values unless the file says otherwise.
+  /// The cost: Eq. (17) in joint space (the paper's) or the task-space cost.
+  CostSpace cost_space = CostSpace::kJoint;
+  /// The weights of Eq. (17) (joint space); the paper's values unless the file says otherwise.
   CostWeights weights;
+  /// The weights of the task-space cost (task space).
+  TaskSpaceWeights task_weights;
+  /// What counts as success.
+  Tolerances tolerances;
 
   DemonstrationKind demonstration = DemonstrationKind::kMinimumJerk;
   /// The CSV file of a recorded demonstration.

@@ -1,0 +1,68 @@
+#pragma once
+// What the optimiser minimises: a cost per time step of each roll-out, so that the cost-to-go of
+// Eq. (3) can be formed. Two costs ship with pi2kcca (docs/tasks.md):
+//   ViaPointCost   (via_point_cost.hpp)   the paper's Eq. (17) on joint-space via points;
+//   TaskSpaceCost  (task_space_cost.hpp)  the same acceleration and forcing terms, with the via
+//                                         and end terms on the tool's pose (forward kinematics).
+// A cost is a constant description; evaluating it allocates nothing. A user's own C++ cost
+// derives from Cost and can drive Optimizer::step() like the built-in ones.
+
+#include <Eigen/Core>
+
+#include <memory>
+
+#include "pi2kcca/common/checks.hpp"
+#include "pi2kcca/common/time_grid.hpp"
+#include "pi2kcca/dmp/dmp.hpp"
+
+namespace pi2kcca {
+
+/// A cost's parts, summed over time and joints, for reporting. For Eq. (17) `via` and `end` are
+/// its via and terminal terms; for the task-space cost `via` includes the via orientation terms,
+/// `end` the terminal position and velocity terms, and `limits` the limit penalties.
+struct CostBreakdown {
+  double acceleration = 0, forcing = 0, via = 0, end = 0, limits = 0;
+  double total() const { return acceleration + forcing + via + end + limits; }
+};
+
+class Cost {
+ public:
+  virtual ~Cost() = default;
+
+  /// A copy of the same kind (the optimiser keeps its own).
+  virtual std::unique_ptr<Cost> clone() const = 0;
+  /// D, the joints of the trajectories it scores.
+  virtual int n_dofs() const = 0;
+  virtual const TimeGrid& grid() const = 0;
+  int n_steps() const { return grid().n_steps(); }
+
+  /// Per-step costs of the first `costs.rows()` roll-outs of a batch: costs is K x N, row k.
+  /// Allocates nothing.
+  virtual void evaluate(const DmpRollout& rollouts, Eigen::Ref<RowMatrixXd> costs) const = 0;
+  /// The same for one trajectory: (N).
+  virtual Eigen::VectorXd evaluate(const Trajectory& trajectory) const = 0;
+  /// The parts for one trajectory; their total() equals evaluate(trajectory).sum().
+  virtual CostBreakdown breakdown(const Trajectory& trajectory) const = 0;
+
+ protected:
+  Cost() = default;
+  Cost(const Cost&) = default;
+  Cost& operator=(const Cost&) = default;
+};
+
+namespace detail {
+
+/// Eq. (17)'s immediate cost w_acc sum_d ydd_d^2 + w_f sum_d a_f,d^2 of every step but the last
+/// (which has none: its entry is set to 0), for `rollouts` roll-outs laid out as DmpRollout's
+/// buffers (row n, column k D + d; `columns` per row): row k of `costs`, rows `stride` apart.
+/// w_acc and w_f include Eq. (17)'s 0.5. Shared by both built-in costs; allocates nothing.
+void immediate_costs(int steps, int rollouts, int dofs, int columns, const double* ydd,
+                     const double* af, double w_acc, double w_f, double* costs,
+                     std::ptrdiff_t stride);
+
+/// Checks the shapes of a batch against a cost (throws std::invalid_argument naming them).
+void check_batch(const Cost& cost, const DmpRollout& rollouts, const Eigen::Ref<RowMatrixXd>& costs);
+
+}  // namespace detail
+
+}  // namespace pi2kcca
