@@ -5,6 +5,10 @@ The maths lives in the C++ core (``pi2kcca._core``); this package is its public 
 
 from pi2kcca._core import (
     floor_eigenvalues,
+    Cost,
+    TaskSpaceCost,
+    TaskSpaceViaPoint,
+    TaskSpaceWeights,
     ViaPointCost,
     ViaPoint,
     OptimizerConfig,
@@ -34,6 +38,8 @@ from pi2kcca._core import (
     Task,
     TaskReport,
     TaskViaPoint,
+    TipErrors,
+    Tolerances,
     load_task,
     preset_toml,
     task_names,
@@ -41,6 +47,10 @@ from pi2kcca._core import (
 
 __all__ = [
     "floor_eigenvalues",
+    "Cost",
+    "TaskSpaceCost",
+    "TaskSpaceViaPoint",
+    "TaskSpaceWeights",
     "ViaPointCost",
     "ViaPoint",
     "OptimizerConfig",
@@ -70,6 +80,8 @@ __all__ = [
     "Task",
     "TaskReport",
     "TaskViaPoint",
+    "TipErrors",
+    "Tolerances",
     "load_task",
     "preset_toml",
     "task_names",

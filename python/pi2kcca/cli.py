@@ -529,11 +529,21 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     out.text(f"final cost J = {record['final_cost']:.6e}, decline rate "
              f"{100 * record['decline_rate']:.1f}%; via-point errors {via} mm, end error "
              f"{record['end_error_mm']:.3f} mm; limit violations: {limits or 'none'}")
+    success = record["success"]
+    tol = success["tolerances"]
+    first = success["first_iteration"]
+    reached = (f"first met at iteration {first}, after {success['rollouts_to_success']} "
+               "roll-outs" if first is not None else "never met")
+    out.text(f"success (via <= {tol['via_mm']:g} mm, end <= {tol['end_mm']:g} mm): {reached}; "
+             f"{'met' if success['at_end'] else 'not met'} at the end")
     out.text(f"wrote {', '.join(files)} to {output}/")
     if out.quiet:
         print(f"{record['final_cost']:.6e} {output}")
     out.event("done", final_cost=record["final_cost"], decline_rate=record["decline_rate"],
               via_errors_mm=record["via_errors_mm"], end_error_mm=record["end_error_mm"],
+              within_tolerances=success["at_end"],
+              first_success_iteration=success["first_iteration"],
+              rollouts_to_success=success["rollouts_to_success"],
               output=str(output), files=files)
     return 0
 
@@ -549,9 +559,14 @@ def _tasks(args: argparse.Namespace, argv: list[str]) -> int:
         return 0
     names = list(pi2kcca.task_names())
     width = max(len(n) for n in names)
+    print(f"{'task':<{width}}  {'cost':<5}  description")
     for name in names:
-        print(f"{name:<{width}}  {pi2kcca.load_task(name).description}")
-    print("\n`pi2kcca tasks show NAME` prints a task's TOML; save it, edit it, and pass the "
+        task = pi2kcca.load_task(name)
+        print(f"{name:<{width}}  {task.cost_space:<5}  {task.description}")
+    print("\ncost: 'joint' is the paper's Eq. (17) on joint-space via points; 'task' puts the via "
+          "and end points on the tool\n(forward kinematics), so the arm chooses how to reach "
+          "them (docs/tasks.md).")
+    print("`pi2kcca tasks show NAME` prints a task's TOML; save it, edit it, and pass the "
           "file to `pi2kcca run` or `pi2kcca reproduce --tasks`.")
     return 0
 

@@ -9,7 +9,9 @@ Protocol (the same for every algorithm, so that none is tuned in its favour):
    task's 80 iterations. The value with the lowest median final cost is kept.
 3. Evaluation: the task's 20 repeats with the evaluation seeds of ``pi2kcca reproduce`` (base
    seed 0), 80 iterations, reporting the median and interquartile range of the final
-   noise-free cost and of the decline rate, and the best final cost (what the paper shows).
+   noise-free cost and of the decline rate, the best final cost (what the paper shows), and
+   success: how many repeats end within the task's tolerances (mm) and the median number of
+   roll-outs until the mean first met them (a repeat that never did counts as infinite).
 4. Ablations of the outer loop's options (PI^2-KCCA and PI^2-CMA-KCCA, at their tuned
    exploration, 10 evaluation seeds): what the samples are, deviations or absolute weights,
    the thresholds, the regularisation.
@@ -55,7 +57,10 @@ def _spec(source, algorithm, repeat, base_seed, iterations, options):
 
 def _final(spec):
     record = experiment.execute_run(spec)
-    return record["final_cost"], record["decline_rate"]
+    success = record["success"]
+    return (record["final_cost"], record["decline_rate"], bool(success["at_end"]),
+            success["rollouts_to_success"], max(record["via_errors_mm"], default=0.0),
+            record["end_error_mm"])
 
 
 def _run_all(specs, workers):
@@ -63,15 +68,45 @@ def _run_all(specs, workers):
         return list(pool.map(_final, specs, chunksize=4))
 
 
+def coupling(task, h=10.0):
+    """How far a task's cost is from a sum of per-joint terms: the largest |mixed second
+    difference| of J between a weight of joint 1 and a weight of another joint, over the
+    largest second difference within joint 1, at the demonstration's DMP with steps h. 0 (to
+    rounding) for a separable cost such as Eq. (17) in joint space."""
+    w0 = np.asarray(task.dmp.weights, dtype=float)
+    dofs, basis = w0.shape
+
+    def cost(w):
+        return task.cost.total(task.dmp.rollout(task.grid, w))
+
+    j0, mixed, within = cost(w0), 0.0, 0.0
+    for i in range(basis):
+        a = w0.copy()
+        a[0, i] += h
+        ja = cost(a)
+        aa = a.copy()
+        aa[0, i] += h
+        within = max(within, abs(cost(aa) - 2 * ja + j0))
+        for d in range(1, dofs):
+            for j in range(basis):
+                b, ab = w0.copy(), a.copy()
+                b[d, j] += h
+                ab[d, j] += h
+                mixed = max(mixed, abs(cost(ab) - ja - cost(b) + j0))
+    return mixed / within
+
+
 def _quartiles(values):
     return tuple(float(v) for v in np.percentile(values, [25, 50, 75]))
 
 
-def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print):
+def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print,
+            ablations=True):
     sources = [experiment.resolve_task(t) for t in tasks]
-    out = {"tuning": {}, "evaluation": {}, "ablation": {}}
+    out = {"tuning": {}, "evaluation": {}, "ablation": {}, "coupling": {}}
     for source in sources:
         task = experiment.task_of(source)
+        out["coupling"][source.name] = coupling(task)
         its = iterations or task.iterations
         reps = repeats or task.repeats
         # 1-2: tuning.
@@ -93,12 +128,18 @@ def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print
                  for a in algorithms for r in range(reps)]
         results = iter(_run_all(specs, workers))
         for a in algorithms:
-            finals, declines = zip(*[next(results) for _ in range(reps)])
+            finals, declines, at_end, rollouts, via, end = zip(
+                *[next(results) for _ in range(reps)])
+            median_rollouts = float(np.median([np.inf if n is None else n for n in rollouts]))
             out["evaluation"][(source.name, a)] = {
                 "exploration": chosen[a], "final": _quartiles(finals), "best": min(finals),
-                "decline": _quartiles(declines), "mean_decline": float(np.mean(declines))}
+                "decline": _quartiles(declines), "mean_decline": float(np.mean(declines)),
+                "successes": sum(at_end), "repeats": reps,
+                "reached": sum(n is not None for n in rollouts),
+                "median_rollouts": median_rollouts, "median_via_mm": float(np.median(via)),
+                "median_end_mm": float(np.median(end))}
         # 4: ablations of the outer loop.
-        kcca = [a for a in algorithms if "kcca" in a]
+        kcca = [a for a in algorithms if "kcca" in a and ablations]
         specs = [_spec(source, a, r, 0, its, {"exploration": chosen[a], **options})
                  for a in kcca for options in ABLATIONS.values() for r in range(ABLATION_REPEATS)]
         results = iter(_run_all(specs, workers))
@@ -124,7 +165,18 @@ def render(sources, algorithms, out, seconds, command):
              "## Protocol", "", __doc__.split("Protocol (the same for every algorithm, so that "
                                                 "none is tuned in its favour):")[1]
              .split("Run:")[0].strip(), ""]
-    lines += ["## Summary", ""]
+    lines += ["## Are the joints coupled?", "",
+              "The largest |mixed second difference| of J between a weight of joint 1 and one "
+              "of another joint, over the largest second difference within joint 1 (weight "
+              "steps of 10 at the demonstration's DMP; `pi2kcca.comparison.coupling`). A cost "
+              "that is a sum of per-joint terms gives 0 to rounding: then there is no relation "
+              "between the joints for the KCCA outer loop to find.", "",
+              "| task | cost | coupling |", "|---|---|---:|"]
+    for source in sources:
+        space = experiment.task_of(source).cost_space
+        lines.append(f"| {source.name} | {'task space' if space == 'task' else 'Eq. (17)'} | "
+                     f"{out['coupling'][source.name]:.2g} |")
+    lines += ["", "## Summary", ""]
     paper_order = ["pi2_cma_kcca", "pi2_kcca", "pi2_cma", "pi2"]
     for source in sources:
         name = source.name
@@ -137,7 +189,8 @@ def render(sources, algorithms, out, seconds, command):
                     out["tuning"][(name, a)][0][0], out["tuning"][(name, a)][-1][0])]
         line = (f"- **{name}**: the paper's ordering was {'' if reproduced else 'not '}"
                 f"reproduced; lowest median final cost: {label[best]}.")
-        kcca = [a for a in algorithms if "kcca" in a]
+        kcca = [a for a in algorithms if "kcca" in a and (name, a, next(iter(ABLATIONS)))
+                in out["ablation"]]
         if kcca:
             for a in kcca:
                 option = min(ABLATIONS, key=lambda o: out["ablation"][(name, a, o)][1])
@@ -149,7 +202,22 @@ def render(sources, algorithms, out, seconds, command):
     lines.append("")
     for source in sources:
         name = source.name
+        task = experiment.task_of(source)
+        t = task.tolerances
         lines += [f"## {name}", "",
+                  f"Cost: {'task space' if task.cost_space == 'task' else 'Eq. (17), joint space'}"
+                  f". Success: within {t.via_mm:g} mm of every via point and {t.end_mm:g} mm of "
+                  "the end point.", "",
+                  "| algorithm | success (final movement) | median roll-outs to success | "
+                  "median via error, mm | median end error, mm |", "|---|---:|---:|---:|---:|"]
+        for a in algorithms:
+            e = out["evaluation"][(name, a)]
+            n = e["median_rollouts"]
+            rollouts = (f"{n:g}" if np.isfinite(n)
+                        else f"not reached ({e['reached']}/{e['repeats']})")
+            lines.append(f"| {label[a]} | {e['successes']}/{e['repeats']} | {rollouts} | "
+                         f"{e['median_via_mm']:.2f} | {e['median_end_mm']:.2f} |")
+        lines += ["",
                   "| algorithm | tuned exploration | final cost: median [q1, q3] | best | paper "
                   "(best; PI2-CMA-KCCA: 5 runs) | decline rate: median [q1, q3] | mean | paper |",
                   "|---|---|---|---|---|---|---|---|"]
@@ -177,7 +245,8 @@ def render(sources, algorithms, out, seconds, command):
         for a in algorithms:
             lines.append(f"| {label[a]} | " + " | ".join(
                 f"{m:.3g}" for _, m in out["tuning"][(name, a)]) + " |")
-        kcca = [a for a in algorithms if "kcca" in a]
+        kcca = [a for a in algorithms if "kcca" in a and (name, a, next(iter(ABLATIONS)))
+                in out["ablation"]]
         if kcca:
             lines += ["", "Ablation of the outer loop (median [q1, q3] final cost, "
                       f"{ABLATION_REPEATS} seeds, tuned exploration):", "",
@@ -202,10 +271,13 @@ def main(argv=None):
     parser.add_argument("--iterations", type=int, help="default: the task's")
     parser.add_argument("--workers", type=int, default=os.cpu_count())
     parser.add_argument("--output", help="write the Markdown here (default: print it)")
+    parser.add_argument("--no-ablations", action="store_true",
+                        help="skip step 4, the outer loop's ablations")
     args = parser.parse_args(argv)
     start = time.perf_counter()
     sources, out = compare(args.tasks, args.algorithms, args.workers, args.repeats,
-                           args.iterations, log=lambda m: print(m, file=sys.stderr))
+                           args.iterations, log=lambda m: print(m, file=sys.stderr),
+                           ablations=not args.no_ablations)
     command = "python -m pi2kcca.comparison" + (f" --output {args.output}" if args.output else "")
     text = render(sources, args.algorithms, out, time.perf_counter() - start, command)
     if args.output:

@@ -69,6 +69,14 @@ DEFINITIONS = {
     "end_error_mm": "Cartesian distance of the tip at the last step from the end point, mm, "
     "for the final mean",
     "snapshots": "mean weights (D x M) after p updates, for the iterations p the figures use",
+    "success": "whether the noise-free mean met the task's tolerances (via_mm at every via "
+    "point, end_mm at the end, orientation_deg at every via orientation): the first iteration "
+    "p that did, rollouts_to_success = p K (the K perturbed roll-outs per iteration; the "
+    "noise-free evaluations are not counted), at_end for the final mean, and the largest via "
+    "error and the end error after every iteration (mm)",
+    "success_rate": "fraction of the repeats whose final mean meets the tolerances",
+    "median_rollouts_to_success": "median over the repeats of rollouts_to_success, a repeat "
+    "that never met the tolerances counting as infinite (None: fewer than half met them)",
     "best": "lowest final cost of the repeats (what the paper's Tables 2-4 show)",
     "q1, median, q3": "quartiles of the final cost over the repeats (numpy linear percentiles)",
     "average_decline_rate": "mean decline rate over the repeats (the paper's Table 5)",
@@ -329,10 +337,12 @@ class ExperimentPlan:
 
 
 def default_tasks() -> list[str]:
-    """Every preset, the paper's three first in the paper's order."""
+    """Every preset: the paper's three in the paper's order, then their task-space twins in
+    the same order, then any other."""
     names = list(pi2kcca.task_names())
     paper = [n for n in PAPER_NUMBERS if n in names]
-    return paper + [n for n in names if n not in paper]
+    twins = [n + "-task" for n in paper if n + "-task" in names]
+    return paper + twins + [n for n in names if n not in paper + twins]
 
 
 def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | None = None,
@@ -370,7 +380,9 @@ def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | No
         elif isinstance(figure_iterations, dict) and n in figure_iterations:
             wanted = figure_iterations[n]
         else:
-            wanted = PAPER_FIGURE_ITERATION.get(n, its[n])
+            # A task-space twin shows the iteration of the paper's task it is the twin of.
+            wanted = PAPER_FIGURE_ITERATION.get(n, PAPER_FIGURE_ITERATION.get(
+                n.removesuffix("-task"), its[n]))
         if wanted < 0:
             raise ExperimentError(f"figure iteration must be >= 0, got {wanted}")
         # A short experiment (e.g. a test with 5 iterations) shows its last iteration.
@@ -422,8 +434,11 @@ def execute_run(spec: RunSpec,
     snapshots = {}
     if 0 in wanted:
         snapshots["0"] = optimizer.mean
+    success = SuccessTracker(task, optimizer.n_rollouts)
+    success.observe(0, optimizer.mean)
     for p in range(1, spec.iterations + 1):
         optimizer.step()
+        success.observe(p, optimizer.mean)
         if p in wanted:
             snapshots[str(p)] = optimizer.mean
         if on_iteration is not None:
@@ -448,6 +463,8 @@ def execute_run(spec: RunSpec,
         "learning_curve": curve,
         "via_errors_mm": list(report.via_errors_mm),
         "end_error_mm": float(report.end_error_mm),
+        "within_tolerances": bool(report.within_tolerances),
+        "success": success.record(),
         "joint_limit_violations": len(report.joint_limit_violations),
         "velocity_limit_violations": len(report.velocity_limit_violations),
         "evaluation": evaluation,
@@ -456,6 +473,42 @@ def execute_run(spec: RunSpec,
         "snapshots": snapshots,
     }
     return to_jsonable(record)
+
+
+class SuccessTracker:
+    """Whether, when and after how many roll-outs the noise-free mean first met the task's
+    tolerances (Task.tolerances), and the tool's errors after every iteration. A roll-out is
+    one of the K perturbed movements an iteration executes; the noise-free evaluation of the
+    mean is not counted (docs/tasks.md, "Success")."""
+
+    def __init__(self, task, n_rollouts: int):
+        self._task = task
+        self._k = n_rollouts
+        self.first_iteration: int | None = None
+        self.via_curve: list[float] = []
+        self.end_curve: list[float] = []
+        self.last = False
+
+    def observe(self, iteration: int, weights) -> None:
+        errors = self._task.tip_errors(weights)
+        self.via_curve.append(max(errors.via_mm, default=0.0))
+        self.end_curve.append(float(errors.end_mm))
+        self.last = bool(errors.within_tolerances)
+        if self.last and self.first_iteration is None:
+            self.first_iteration = iteration
+
+    def record(self) -> dict[str, Any]:
+        t = self._task.tolerances
+        first = self.first_iteration
+        return {
+            "tolerances": {"via_mm": t.via_mm, "end_mm": t.end_mm,
+                           "orientation_deg": t.orientation_deg},
+            "first_iteration": first,
+            "rollouts_to_success": None if first is None else first * self._k,
+            "at_end": self.last,
+            "max_via_error_curve_mm": self.via_curve,
+            "end_error_curve_mm": self.end_curve,
+        }
 
 
 def init_worker(parent: int | None = None) -> None:
@@ -859,6 +912,11 @@ def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
     q1, median, q3 = _quartiles(finals)
     via = [max(r["via_errors_mm"]) if r["via_errors_mm"] else 0.0 for r in runs]
     ends = [r["end_error_mm"] for r in runs]
+    # Roll-outs to success: a run that never met the tolerances counts as infinitely many, so
+    # the median is that of all the runs (None when fewer than half succeeded).
+    to_success = [r["success"]["rollouts_to_success"] for r in runs]
+    reached = [n for n in to_success if n is not None]
+    median_rollouts = float(np.median([math.inf if n is None else n for n in to_success]))
     return {
         "repeats": len(runs),
         "best": finals[best], "best_repeat": runs[best]["repeat"],
@@ -870,6 +928,11 @@ def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "best_run_via_errors_mm": runs[best]["via_errors_mm"],
         "best_run_end_error_mm": runs[best]["end_error_mm"],
         "median_end_error_mm": float(np.median(ends)),
+        "success_rate": sum(bool(r["success"]["at_end"]) for r in runs) / len(runs),
+        "successes_at_end": sum(bool(r["success"]["at_end"]) for r in runs),
+        "successes_reached": len(reached),
+        "median_rollouts_to_success": None if math.isinf(median_rollouts) else median_rollouts,
+        "tolerances": runs[0]["success"]["tolerances"],
     }
 
 
@@ -923,6 +986,9 @@ def describe_task(source: TaskSource, figure_iteration: int) -> dict[str, Any]:
         "via_points": [{"time_s": v.time, "q": v.q, "position_m": v.position}
                        for v in task.via_points],
         "exploration_default": task.exploration, "figure_iteration": figure_iteration,
+        "cost_space": task.cost_space,
+        "tolerances": {"via_mm": task.tolerances.via_mm, "end_mm": task.tolerances.end_mm,
+                       "orientation_deg": task.tolerances.orientation_deg},
     })
 
 
@@ -987,6 +1053,7 @@ def validate_run(run: dict[str, Any], where: str = "run") -> None:
                       ("iterations", int), ("final_cost", number), ("initial_cost", number),
                       ("decline_rate", (*number, type(None))), ("learning_curve", list),
                       ("via_errors_mm", list), ("end_error_mm", number),
+                      ("success", dict),
                       ("options", dict), ("history", dict), ("final_weights", list),
                       ("snapshots", dict), ("evaluation", dict)):
         _need(run, key, kind, where)

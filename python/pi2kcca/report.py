@@ -193,23 +193,26 @@ def write_csv(results: dict[str, Any], output: str | os.PathLike) -> list[Path]:
     output = Path(output)
     rows = [["task", "algorithm", "repeats", "iterations", "best", "q1", "median", "q3", "mean",
              "worst", "average_decline_rate", "median_max_via_error_mm", "median_end_error_mm",
-             "paper_final_cost_best", "paper_average_decline_rate"]]
+             "success_rate", "median_rollouts_to_success", "paper_final_cost_best",
+             "paper_average_decline_rate"]]
     for name, s in results["summary"].items():
         for a, st in s["algorithms"].items():
             paper = (s["paper"] or {}).get(a, {})
             rows.append([name, a, st["repeats"], results["plan"]["iterations"][name], st["best"],
                          st["q1"], st["median"], st["q3"], st["mean"], st["worst"],
                          st["average_decline_rate"], st["median_max_via_error_mm"],
-                         st["median_end_error_mm"], paper.get("best", ""),
+                         st["median_end_error_mm"], st["success_rate"],
+                         st["median_rollouts_to_success"], paper.get("best", ""),
                          paper.get("average_decline_rate", "")])
     runs = [["task", "algorithm", "repeat", "seed", "iterations", "initial_cost", "final_cost",
-             "decline_rate", "via_errors_mm", "end_error_mm", "joint_limit_violations",
-             "velocity_limit_violations"]]
+             "decline_rate", "via_errors_mm", "end_error_mm", "within_tolerances",
+             "rollouts_to_success", "joint_limit_violations", "velocity_limit_violations"]]
     curves = [["task", "algorithm", "repeat", "iteration", "noise_free_cost"]]
     for r in results["runs"]:
         runs.append([r["task"], r["algorithm"], r["repeat"], r["seed"], r["iterations"],
                      r["initial_cost"], r["final_cost"], r["decline_rate"],
                      ";".join(repr(v) for v in r["via_errors_mm"]), r["end_error_mm"],
+                     r["success"]["at_end"], r["success"]["rollouts_to_success"],
                      r["joint_limit_violations"], r["velocity_limit_violations"]])
         for p, c in enumerate(r["learning_curve"]):
             curves.append([r["task"], r["algorithm"], r["repeat"], p, c])
@@ -262,7 +265,9 @@ def task_section(results: dict[str, Any], name: str) -> list[str]:
     lines = [f"## {name}", "", f"{info['description']}", "",
              f"Joints {', '.join(info['joint_names'])}; via points at {via}; "
              f"{plan['repeats'][name]} repeats x {plan['iterations'][name]} iterations; "
-             f"lambda_init = {_exploration(results, name)}.", "",
+             f"lambda_init = {_exploration(results, name)}; cost: {_space(info)}.", "",
+             success_sentence(results, name), "",
+             *success_table(results, name), "",
              f"**{table}: final cost J after {plan['iterations'][name]} iterations.** The paper "
              "shows the best of 20 runs for PI², PI²-CMA and PI²-KCCA and five of the 20 runs "
              "for PI²-CMA-KCCA; median and interquartile range are ours (the paper gives none). "
@@ -293,6 +298,35 @@ def task_section(results: dict[str, Any], name: str) -> list[str]:
     return lines
 
 
+def _space(info: dict[str, Any]) -> str:
+    if info.get("cost_space", "joint") == "task":
+        return "task space (via and end points for the tool, docs/tasks.md)"
+    return "Eq. (17) in joint space (the paper's)"
+
+
+def rollouts_text(st: dict[str, Any]) -> str:
+    n = st["median_rollouts_to_success"]
+    return f"{n:g}" if n is not None else f"not reached ({st['successes_reached']}/{st['repeats']})"
+
+
+def success_sentence(results: dict[str, Any], name: str) -> str:
+    t = next(iter(results["summary"][name]["algorithms"].values()))["tolerances"]
+    return (f"**Success** (the noise-free movement within {t['via_mm']:g} mm of every via point "
+            f"and {t['end_mm']:g} mm of the end point): the share of repeats whose final "
+            "movement succeeds, and the median number of roll-outs until the mean first "
+            "succeeded (on a real robot, roll-outs are the price).")
+
+
+def success_table(results: dict[str, Any], name: str) -> list[str]:
+    lines = ["| algorithm | success rate | median roll-outs to success | median via error, mm | "
+             "median end error, mm |", "|---|---:|---:|---:|---:|"]
+    for a, st in results["summary"][name]["algorithms"].items():
+        lines.append(f"| {MD_LABELS.get(a, a)} | {st['successes_at_end']}/{st['repeats']} | "
+                     f"{rollouts_text(st)} | {st['median_max_via_error_mm']:.2f} | "
+                     f"{st['median_end_error_mm']:.2f} |")
+    return lines
+
+
 def _exploration(results: dict[str, Any], name: str) -> str:
     runs = [r for r in results["runs"] if r["task"] == name]
     values = sorted({r["options"].get("exploration") for r in runs}, key=str)
@@ -320,8 +354,9 @@ def decline_table(results: dict[str, Any]) -> list[str]:
 def summary_table(results: dict[str, Any]) -> list[str]:
     """Final cost per task and algorithm, best and median of the repeats beside the paper's
     best, then the ordering verdict per task (Markdown lines)."""
-    lines = ["| task | algorithm | paper (best) | measured best | measured median |",
-             "|---|---|---:|---:|---:|"]
+    lines = ["| task | algorithm | paper (best) | measured best | measured median | success | "
+             "median roll-outs to success |",
+             "|---|---|---:|---:|---:|---:|---:|"]
     verdicts = []
     for name, s in results["summary"].items():
         numbers = PAPER_NUMBERS.get(name)
@@ -329,7 +364,8 @@ def summary_table(results: dict[str, Any]) -> list[str]:
         for i, (a, st) in enumerate(s["algorithms"].items()):
             paper = sci(s["paper"][a]["best"]) if s["paper"] else "—"
             lines.append(f"| {first if i == 0 else ''} | {MD_LABELS.get(a, a)} | {paper} | "
-                         f"{sci(st['best'])} | {sci(st['median'])} |")
+                         f"{sci(st['best'])} | {sci(st['median'])} | "
+                         f"{st['successes_at_end']}/{st['repeats']} | {rollouts_text(st)} |")
         verdict = {True: "reproduced", False: "not reproduced", None: "not checked"}
         verdicts.append(f"{name}: {verdict[s['ordering_reproduced_best']]} on the best, "
                         f"{verdict[s['ordering_reproduced_median']]} on the median")
@@ -354,9 +390,12 @@ def report_markdown(results: dict[str, Any], command: str | None = None) -> str:
               "algorithm and repeat (results.json has every seed). Optimiser options beyond "
               "the defaults: "
               f"{plan['option_overrides'] or 'none'}.", "",
-             "Definitions: the *final cost* of a run is the noise-free cost J (Eq. (17)) of the "
-             "mean weights after the last iteration; the *learning curve* is J after 0, 1, ..., "
-             "P iterations. The paper's absolute costs depend on details it does not give "
+             "Definitions: the *final cost* of a run is the noise-free cost J of the mean "
+             "weights after the last iteration (Eq. (17) for the paper's tasks, the task-space "
+             "cost for their `-task` twins, docs/tasks.md); the *learning curve* is J after 0, "
+             "1, ..., P iterations; a run *succeeds* when its noise-free movement passes every "
+             "via point and ends within the task's tolerances (mm), and its *roll-outs to "
+             "success* are K times the first iteration after which it did. The paper's absolute costs depend on details it does not give "
              "(via point of the one-via task, exploration level, time step, the Sawyer's "
              "demonstration), so the comparable quantities are the ordering of the algorithms "
              "and the decline rates; docs/tasks.md gives our choices.", ""]
@@ -398,20 +437,27 @@ def write_all(results: dict[str, Any], output: str | os.PathLike, command: str |
     return out
 
 
+def _rollouts_short(st: dict[str, Any]) -> str:
+    n = st["median_rollouts_to_success"]
+    return f"{n:g}" if n is not None else "-"
+
+
 def console_summary(results: dict[str, Any]) -> str:
     """The best final cost per task and algorithm beside the paper's, for a terminal."""
     lines = []
     for name, s in results["summary"].items():
         lines.append(f"{name}:")
         lines.append(f"  {'algorithm':<14}{'best':>12}{'median':>12}{'paper':>12}"
-                     f"{'decline':>10}{'paper':>8}")
+                     f"{'decline':>10}{'paper':>8}{'success':>9}{'roll-outs':>11}")
         for a, st in s["algorithms"].items():
             paper = (s["paper"] or {}).get(a)
             lines.append(
                 f"  {ALGORITHM_LABELS.get(a, a):<14}{sci(st['best']):>12}{sci(st['median']):>12}"
                 f"{sci(paper['best']) if paper else '-':>12}"
                 f"{percent(st['average_decline_rate']):>10}"
-                f"{percent(paper['average_decline_rate']) if paper else '-':>8}")
+                f"{percent(paper['average_decline_rate']) if paper else '-':>8}"
+                f"{str(st['successes_at_end']) + '/' + str(st['repeats']):>9}"
+                f"{_rollouts_short(st):>11}")
         verdict = s["ordering_reproduced_best"]
         if verdict is not None:
             lines.append(f"  paper's ordering (best final cost): "

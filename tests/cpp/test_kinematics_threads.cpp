@@ -167,3 +167,26 @@ TEST(KinematicsThreads, InverseKinematicsAndTasksInThreadsGiveTheSequentialAnswe
     EXPECT_EQ(wrong_reports[t], 0) << "thread " << t << ": wrong reports of 5";
   }
 }
+
+// One task-space cost (and so one kinematics workspace) evaluated by several threads at once:
+// its calls take turns on the workspace, so every thread's costs equal those computed alone.
+TEST(KinematicsThreads, OneTaskSpaceCostSharedByThreads) {
+  const Task task = pi2kcca::load_task("sawyer-one-via-task");
+  const pi2kcca::Cost& cost = task.cost();
+  std::vector<pi2kcca::Trajectory> movements;
+  std::vector<Eigen::VectorXd> alone;
+  std::mt19937_64 random(3);
+  std::normal_distribution<double> normal(0.0, 40.0);
+  for (int t = 0; t < kThreads; ++t) {
+    Eigen::MatrixXd w = task.dmp().weights();
+    for (Eigen::Index i = 0; i < w.size(); ++i) w.data()[i] += normal(random);
+    movements.push_back(task.dmp().rollout(w, task.grid()));
+    alone.push_back(cost.evaluate(movements.back()));
+  }
+  std::vector<int> wrong(kThreads, 0);
+  in_threads([&](int t) {
+    for (int pass = 0; pass < 100; ++pass)
+      if (cost.evaluate(movements[t]) != alone[t]) ++wrong[t];
+  });
+  for (int t = 0; t < kThreads; ++t) EXPECT_EQ(wrong[t], 0) << "thread " << t;
+}

@@ -175,7 +175,7 @@ TEST(TaskPresets, EveryPaperPresetHasATaskSpaceTwin) {
 
 TEST(TaskToml, CostSpaceWeightsAndTolerances) {
   std::string text = pi2kcca::preset_toml("scara-two-via-task");
-  text = edit(text, "via = 1e14", "via = 2e13");
+  text = edit(text, "via = 1e16", "via = 2e13");
   text = edit(text, "[success]\n", "[success]\norientation_deg = 3.5\n");
   text = edit(text, "end_velocity = 1e3", "end_velocity = 5.0\njoint_limits = 7.0");
   const Task task = Task::from_toml(text);
@@ -655,8 +655,8 @@ TEST(TaskErrorsMore, LoadTaskOfNeitherAPresetNorAFile) {
     FAIL() << "no error";
   } catch (const std::invalid_argument& error) {
     EXPECT_NE(std::string(error.what())
-                  .find("neither a preset (sawyer-one-via, scara-one-via, "
-                        "scara-two-via) nor a task file"),
+                  .find("neither a preset (sawyer-one-via, sawyer-one-via-task, scara-one-via, "
+                        "scara-one-via-task, scara-two-via, scara-two-via-task) nor a task file"),
               std::string::npos)
         << error.what();
   }

@@ -24,7 +24,8 @@ import pytest
 import pi2kcca
 from pi2kcca import cli, experiment
 
-TASKS = ["scara-one-via", "scara-two-via", "sawyer-one-via"]
+PAPER_TASKS = ["scara-one-via", "scara-two-via", "sawyer-one-via"]
+TASKS = PAPER_TASKS + [f"{t}-task" for t in PAPER_TASKS]  # the default: the paper's and twins
 ALGORITHMS = ["pi2", "pi2_cma", "pi2_kcca", "pi2_cma_kcca"]
 SMALL = ["--repeats", "2", "--iterations", "5"]
 
@@ -91,7 +92,7 @@ def test_results_json_has_the_promised_structure(small):
     assert results["versions"]["pi2kcca"] == pi2kcca.__version__
     assert results["plan"]["tasks"] == TASKS and results["plan"]["algorithms"] == ALGORITHMS
     assert results["plan"]["seed"] == 0
-    assert len(results["runs"]) == 3 * 4 * 2
+    assert len(results["runs"]) == len(TASKS) * 4 * 2
     assert set(results["tasks"]) == set(TASKS)
     for task in TASKS:
         assert results["tasks"][task]["toml"] == pi2kcca.preset_toml(task)
@@ -147,6 +148,9 @@ def test_summary_matches_the_runs_and_the_paper(small):
             st = s["algorithms"][algorithm]
             assert st["best"] == min(finals)
             assert st["median"] == pytest.approx(np.median(finals), rel=1e-12)
+            if task not in PAPER_TASKS:
+                assert s["paper"] is None  # a twin is not the paper's task
+                continue
             published = paper["final_cost"][task.replace("-", "_")][algorithm]
             assert s["paper"][algorithm]["best"] == min(np.atleast_1d(published))
             assert s["paper"][algorithm]["average_decline_rate"] == paper[
@@ -156,14 +160,14 @@ def test_summary_matches_the_runs_and_the_paper(small):
         assert s["ordering_reproduced_best"] == expected
     with open(output / "summary.csv", newline="") as stream:
         rows = list(csv.DictReader(stream))
-    assert len(rows) == 12
+    assert len(rows) == len(TASKS) * 4
     row = next(r for r in rows if r["task"] == "scara-two-via" and r["algorithm"] == "pi2")
     assert float(row["best"]) == results["summary"]["scara-two-via"]["algorithms"]["pi2"]["best"]
     assert float(row["paper_final_cost_best"]) == 7.1203e9
     with open(output / "runs.csv", newline="") as stream:
-        assert len(list(csv.DictReader(stream))) == 24
+        assert len(list(csv.DictReader(stream))) == len(TASKS) * 8
     with open(output / "learning_curves.csv", newline="") as stream:
-        assert len(list(csv.DictReader(stream))) == 24 * 6
+        assert len(list(csv.DictReader(stream))) == len(TASKS) * 8 * 6
 
 
 def test_report_shows_tables_2_to_5_beside_the_paper(small):
@@ -173,7 +177,8 @@ def test_report_shows_tables_2_to_5_beside_the_paper(small):
         assert table in report
     assert "2.234e8" in report and "7.120e9" in report  # the paper's PI^2 values
     assert "96.5%" in report and "91.5%" in report  # the paper's Table 5
-    assert report.count("The paper's ordering") == 7  # the summary; best and median per task
+    # the summary; best and median per task
+    assert report.count("The paper's ordering") == 1 + 2 * len(TASKS)
     for task in TASKS:
         verdict = results["summary"][task]["ordering_reproduced_best"]
         assert ("**reproduced**" if verdict else "**not reproduced**") in report
@@ -348,9 +353,9 @@ def test_default_plan_is_the_papers_evaluation():
     assert plan.algorithms == ALGORITHMS
     assert plan.repeats == dict.fromkeys(TASKS, 20)
     assert plan.iterations == dict.fromkeys(TASKS, 80)
-    assert plan.figure_iterations == {"scara-one-via": 35, "scara-two-via": 50,
-                                      "sawyer-one-via": 60}
-    assert len(plan.runs()) == 240
+    paper = {"scara-one-via": 35, "scara-two-via": 50, "sawyer-one-via": 60}
+    assert plan.figure_iterations == {**paper, **{f"{t}-task": p for t, p in paper.items()}}
+    assert len(plan.runs()) == 480
 
 
 def test_a_task_file_can_be_reproduced(tmp_path):

@@ -190,7 +190,7 @@ def test_the_tuning_protocol_is_a_shipped_sweep():
                     theirs.add(comparison._spec(source, a, r, comparison.TUNING_BASE_SEED,
                                                 task.iterations,
                                                 {"exploration": task.exploration * s}))
-    assert ours == theirs and len(ours) == 300
+    assert ours == theirs and len(ours) == 600  # 5 values x 6 tasks x 4 algorithms x 5 seeds
 
 
 def run_cli(*args):

@@ -17,7 +17,8 @@ import pi2kcca
 
 MM = 1e-3
 PUBLISHED_MM = 0.1  # the paper's points are given to 0.1 mm
-PRESETS = ["sawyer-one-via", "scara-one-via", "scara-two-via"]
+PRESETS = ["sawyer-one-via", "sawyer-one-via-task", "scara-one-via", "scara-one-via-task",
+           "scara-two-via", "scara-two-via-task"]
 
 
 def planar(q1, q2):
@@ -78,13 +79,22 @@ def test_every_preset_loads_and_its_ik_reproduces_the_cartesian_points(tasks, na
     assert np.linalg.norm(solver.position(task.start_q) - task.start_position) / MM < PUBLISHED_MM
     assert np.linalg.norm(solver.position(task.end_q) - task.end_position) / MM < PUBLISHED_MM
     assert task.via_points
+    assert len(task.cost.via_points) == len(task.via_points)
     for via, cost_via in zip(task.via_points, task.cost.via_points):
         assert via.position is not None
         assert np.linalg.norm(solver.position(via.q) - via.position) / MM < PUBLISHED_MM
         assert task.chain.within_limits(via.q)
         assert via.step == task.grid.index_of(via.time)
-        np.testing.assert_array_equal(cost_via.position, via.q)  # the cost's y_v
-    np.testing.assert_array_equal(task.cost.goal, task.end_q)
+        if task.cost_space == "joint":
+            np.testing.assert_array_equal(cost_via.position, via.q)  # the cost's y_v
+        else:
+            np.testing.assert_array_equal(cost_via.position, via.position)  # the tool's target
+    if task.cost_space == "joint":
+        assert isinstance(task.cost, pi2kcca.ViaPointCost)
+        np.testing.assert_array_equal(task.cost.goal, task.end_q)
+    else:
+        assert isinstance(task.cost, pi2kcca.TaskSpaceCost)
+        np.testing.assert_array_equal(task.cost.end_position, task.end_position)
 
 
 @pytest.mark.parametrize("name", PRESETS)
@@ -300,7 +310,8 @@ def test_limit_violations_are_reported(tasks):
     assert [v["joint"] for v in data["joint_limit_violations"]] == ["q2", "q1"]
     assert data["velocity_limit_violations"][0]["excess"] == 1.0
     assert data["cost"] == report.cost and len(data["via_errors_mm"]) == 1
-    assert set(data["cost_breakdown"]) == {"acceleration", "forcing", "via", "end", "total"}
+    assert set(data["cost_breakdown"]) == {"acceleration", "forcing", "via", "end", "limits",
+                                           "total"}
     assert "q3 faster than its velocity limit 6 rad/s by 1 rad/s at 4 s" in str(report)
 
 
@@ -423,7 +434,8 @@ def test_load_task_of_neither_a_preset_nor_a_file():
     with pytest.raises(
         ValueError,
         match=r"unknown task 'scara-three-via': it is neither a preset "
-        r"\(sawyer-one-via, scara-one-via, scara-two-via\)",
+        r"\(sawyer-one-via, sawyer-one-via-task, scara-one-via, scara-one-via-task, "
+        r"scara-two-via, scara-two-via-task\)",
     ):
         pi2kcca.load_task("scara-three-via")
 

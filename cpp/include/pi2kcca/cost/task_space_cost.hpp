@@ -34,9 +34,10 @@ namespace pi2kcca {
 struct TaskSpaceWeights {
   double acceleration = 1e7;      ///< w_acc on ydd^2, as Eq. (17) (the 0.5 is applied on top)
   double forcing = 1.0;           ///< w_f on a_f^2, as Eq. (17)
-  double via = 1e14;              ///< w_via, per m^2 of the tool's distance from a via point
-  double orientation = 1e12;      ///< w_rot, per rad^2 (small angles) of a via orientation error
-  double end = 1e14;              ///< w_end, per m^2 of the tool's distance from the end point
+  double via = 1e16;              ///< w_via, per m^2 of the tool's distance from a via point
+  /// w_rot, per rad^2 (small angles) of a via orientation error: 2 degrees cost what 2 mm do.
+  double orientation = 3e13;
+  double end = 1e16;              ///< w_end, per m^2 of the tool's distance from the end point
   double end_velocity = 1e3;      ///< w_end_vel, per (rad/s)^2 (or (m/s)^2) of final velocity
   double joint_limits = 0.0;      ///< w_lim, per rad^2 (or m^2) beyond a position limit, per step
   double velocity_limits = 0.0;   ///< w_vlim, per (rad/s)^2 (or (m/s)^2) beyond a velocity limit
