@@ -111,24 +111,48 @@ void bench_paper_runs(pi2kcca::Algorithm algorithm, double target_us) {
 }
 
 // The task-space cost against Eq. (17) on the Sawyer presets: the same K = 10, D = 6, M = 10,
-// N = 301 and exploration, one Optimizer::step each (PI^2-CMA, the default algorithm). The
-// task-space step adds forward kinematics of the 11 roll-outs at the via and end steps.
-double bench_sawyer_step(const std::string& preset) {
-  const pi2kcca::Task task = pi2kcca::load_task(preset);
-  pi2kcca::OptimizerConfig config;
-  config.algorithm = pi2kcca::Algorithm::kPi2Cma;
-  config.exploration = 1000.0;
-  pi2kcca::Optimizer optimizer(task.dmp(), task.cost(), config);
-  const Figure f = measure([&] { optimizer.step(); }, 50);
-  report("Optimizer::step pi2_cma " + preset + " (D=6 N=301)", f);
-  return f.median_us;
-}
-
+// N = 301, algorithm and exploration. PI^2 keeps its covariance, so that a step's work does not
+// depend on where the run has got to (PI^2-CMA's eigenvalue bounds do), and the two are measured
+// interleaved, batch by batch, so that a noisy machine slows both alike. The task-space step adds
+// forward kinematics of the 11 roll-outs at the via and end steps; the cost alone is shown too.
 void bench_task_space_overhead(double target_ratio) {
-  const double joint = bench_sawyer_step("sawyer-one-via");
-  const double task = bench_sawyer_step("sawyer-one-via-task");
-  std::printf("%-52s %10.2fx  target <= %.1fx: %s\n", "  task-space / joint-space step",
-              task / joint, target_ratio, task / joint <= target_ratio ? "met" : "MISSED");
+  const pi2kcca::Task joint_task = pi2kcca::load_task("sawyer-one-via");
+  const pi2kcca::Task tool_task = pi2kcca::load_task("sawyer-one-via-task");
+  pi2kcca::OptimizerConfig config;
+  config.algorithm = pi2kcca::Algorithm::kPi2;
+  config.exploration = 1000.0;
+  pi2kcca::Optimizer joint(joint_task.dmp(), joint_task.cost(), config);
+  pi2kcca::Optimizer tool(tool_task.dmp(), tool_task.cost(), config);
+  pi2kcca::RowMatrixXd costs(joint.rollouts().batch_size(), joint.n_steps());
+  for (int i = 0; i < 50; ++i) joint.step(), tool.step();  // warm up, and fill rollouts()
+  const auto time = [](const std::function<void()>& call, int calls) {
+    const auto start = std::chrono::steady_clock::now();
+    for (int i = 0; i < calls; ++i) call();
+    return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start)
+               .count() / calls;
+  };
+  std::vector<double> joint_us, tool_us, ratios, joint_cost_us, tool_cost_us;
+  for (int r = 0; r < 31; ++r) {
+    joint_us.push_back(time([&] { joint.step(); }, 50));
+    tool_us.push_back(time([&] { tool.step(); }, 50));
+    ratios.push_back(tool_us.back() / joint_us.back());
+    joint_cost_us.push_back(
+        time([&] { joint_task.cost().evaluate(joint.rollouts(), costs); }, 200));
+    tool_cost_us.push_back(time([&] { tool_task.cost().evaluate(tool.rollouts(), costs); }, 200));
+  }
+  const auto figure = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    const int n = static_cast<int>(v.size());
+    return Figure{v[n / 2], v[n / 4], v[(3 * n) / 4]};
+  };
+  report("Optimizer::step pi2 sawyer-one-via (D=6 N=301)", figure(joint_us));
+  report("Optimizer::step pi2 sawyer-one-via-task", figure(tool_us));
+  report("  cost of K+1 roll-outs, Eq. (17)", figure(joint_cost_us));
+  report("  cost of K+1 roll-outs, task space (FK)", figure(tool_cost_us));
+  const Figure ratio = figure(ratios);
+  std::printf("%-52s %10.2fx  (IQR %.2f .. %.2f)  target <= %.1fx: %s\n",
+              "  task-space / joint-space step", ratio.median_us, ratio.q1_us, ratio.q3_us,
+              target_ratio, ratio.median_us <= target_ratio ? "met" : "MISSED");
 }
 
 // KCCA fit (Section 4.2) between n samples of joint 1 and joint d, M = 10 each: RBF kernel,

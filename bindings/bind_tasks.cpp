@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "numpy.hpp"
+#include "pi2kcca/tasks/success.hpp"
 #include "pi2kcca/tasks/task.hpp"
 
 namespace pi2kcca::bindings {
@@ -121,6 +122,33 @@ void bind_tasks(py::module_& m) {
                ", end_mm=" + std::string(py::repr(py::float_(e.end_mm))) +
                ", within_tolerances=" + (e.within_tolerances ? "True" : "False") + ")";
       });
+
+  py::class_<SuccessTracker>(
+      m, "SuccessTracker",
+      "Success over a run: observe(iteration, weights) after every update records whether the "
+      "noise-free mean meets the task's tolerances, and the first iteration and roll-outs "
+      "(n_rollouts per iteration) at which it did. One tracker per run and thread.")
+      .def(py::init<const Task&, int>(), py::arg("task"), py::arg("n_rollouts"),
+           py::keep_alive<1, 2>())
+      .def(
+          "observe",
+          [](SuccessTracker& s, int iteration, const py::object& weights) {
+            const Eigen::MatrixXd w = to_matrix(weights, "weights");
+            return s.observe(iteration, w);
+          },
+          py::arg("iteration"), py::arg("weights"),
+          "The mean weights (D, M) after `iteration` updates; returns their TipErrors.")
+      .def_property_readonly("first_iteration", &SuccessTracker::first_iteration,
+                             "The first observed iteration that met the tolerances, or None.")
+      .def_property_readonly("rollouts_to_success", &SuccessTracker::rollouts_to_success,
+                             "n_rollouts times first_iteration, or None.")
+      .def_property_readonly("at_end", &SuccessTracker::at_end,
+                             "Whether the last observed mean meets the tolerances.")
+      .def_property_readonly("last_errors", &SuccessTracker::last_errors)
+      .def_property_readonly("max_via_error_curve_mm", &SuccessTracker::max_via_error_curve_mm,
+                             "Per observed iteration, the largest via error, mm.")
+      .def_property_readonly("end_error_curve_mm", &SuccessTracker::end_error_curve_mm,
+                             "Per observed iteration, the end error, mm.");
 
   py::class_<TaskReport>(m, "TaskReport", "What a trajectory achieves on a Task.")
       .def_readonly("cost", &TaskReport::cost, "J of Eq. (17).")

@@ -22,6 +22,7 @@ add_library(pi2kcca_core STATIC
   src/robots/robot_model.cpp
   src/robots/urdf_to_kdl.cpp
   src/tasks/presets.cpp
+  src/tasks/success.cpp
   src/tasks/task.cpp
   src/tasks/task_config.cpp
   src/tasks/task_report.cpp

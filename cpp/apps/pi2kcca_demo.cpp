@@ -238,14 +238,13 @@ int main(int argc, char** argv) {
     const double initial = optimizer.evaluate_mean();
     std::printf("  iteration %4d  J = %.6e\n", 0, initial);
     double cost = initial;
-    // Success: the first iteration whose noise-free mean meets the task's tolerances.
-    std::optional<int> first_success;
-    if (task.tip_errors(optimizer.mean()).within_tolerances) first_success = 0;
+    // Success: when the noise-free mean first meets the task's tolerances.
+    pi2kcca::SuccessTracker success(task, config.n_rollouts);
+    success.observe(0, optimizer.mean());
     for (int p = 1; p <= iterations; ++p) {
       optimizer.step();
       cost = optimizer.evaluate_mean();
-      if (!first_success && task.tip_errors(optimizer.mean()).within_tolerances)
-        first_success = p;
+      success.observe(p, optimizer.mean());
       const pi2kcca::IterationRecord& record = optimizer.history().back();
       const bool kcca = config.algorithm == pi2kcca::Algorithm::kPi2Kcca ||
                         config.algorithm == pi2kcca::Algorithm::kPi2CmaKcca;
@@ -264,9 +263,9 @@ int main(int argc, char** argv) {
     std::printf("end point: Cartesian error %.3f mm\n", report.end_error_mm);
     const pi2kcca::Tolerances& tolerances = task.tolerances();
     std::printf("success (via <= %g mm, end <= %g mm): ", tolerances.via_mm, tolerances.end_mm);
-    if (first_success)
-      std::printf("first met at iteration %d, after %d roll-outs; ", *first_success,
-                  *first_success * config.n_rollouts);
+    if (success.first_iteration())
+      std::printf("first met at iteration %d, after %lld roll-outs; ", *success.first_iteration(),
+                  *success.rollouts_to_success());
     else
       std::printf("never met; ");
     std::printf("%s at the end\n", report.within_tolerances ? "met" : "not met");

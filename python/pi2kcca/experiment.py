@@ -434,7 +434,7 @@ def execute_run(spec: RunSpec,
     snapshots = {}
     if 0 in wanted:
         snapshots["0"] = optimizer.mean
-    success = SuccessTracker(task, optimizer.n_rollouts)
+    success = pi2kcca.SuccessTracker(task, optimizer.n_rollouts)
     success.observe(0, optimizer.mean)
     for p in range(1, spec.iterations + 1):
         optimizer.step()
@@ -464,7 +464,7 @@ def execute_run(spec: RunSpec,
         "via_errors_mm": list(report.via_errors_mm),
         "end_error_mm": float(report.end_error_mm),
         "within_tolerances": bool(report.within_tolerances),
-        "success": success.record(),
+        "success": success_record(success, task),
         "joint_limit_violations": len(report.joint_limit_violations),
         "velocity_limit_violations": len(report.velocity_limit_violations),
         "evaluation": evaluation,
@@ -475,40 +475,21 @@ def execute_run(spec: RunSpec,
     return to_jsonable(record)
 
 
-class SuccessTracker:
-    """Whether, when and after how many roll-outs the noise-free mean first met the task's
-    tolerances (Task.tolerances), and the tool's errors after every iteration. A roll-out is
-    one of the K perturbed movements an iteration executes; the noise-free evaluation of the
-    mean is not counted (docs/tasks.md, "Success")."""
-
-    def __init__(self, task, n_rollouts: int):
-        self._task = task
-        self._k = n_rollouts
-        self.first_iteration: int | None = None
-        self.via_curve: list[float] = []
-        self.end_curve: list[float] = []
-        self.last = False
-
-    def observe(self, iteration: int, weights) -> None:
-        errors = self._task.tip_errors(weights)
-        self.via_curve.append(max(errors.via_mm, default=0.0))
-        self.end_curve.append(float(errors.end_mm))
-        self.last = bool(errors.within_tolerances)
-        if self.last and self.first_iteration is None:
-            self.first_iteration = iteration
-
-    def record(self) -> dict[str, Any]:
-        t = self._task.tolerances
-        first = self.first_iteration
-        return {
-            "tolerances": {"via_mm": t.via_mm, "end_mm": t.end_mm,
-                           "orientation_deg": t.orientation_deg},
-            "first_iteration": first,
-            "rollouts_to_success": None if first is None else first * self._k,
-            "at_end": self.last,
-            "max_via_error_curve_mm": self.via_curve,
-            "end_error_curve_mm": self.end_curve,
-        }
+def success_record(tracker: "pi2kcca.SuccessTracker", task) -> dict[str, Any]:
+    """The ``success`` part of a run record, from the run's SuccessTracker: the task's
+    tolerances, the first iteration and roll-outs (K per iteration; the noise-free evaluations
+    of the mean are not counted) at which the noise-free mean met them, whether the final mean
+    does, and the tool's errors after every iteration (docs/tasks.md, "Success")."""
+    t = task.tolerances
+    return {
+        "tolerances": {"via_mm": t.via_mm, "end_mm": t.end_mm,
+                       "orientation_deg": t.orientation_deg},
+        "first_iteration": tracker.first_iteration,
+        "rollouts_to_success": tracker.rollouts_to_success,
+        "at_end": bool(tracker.at_end),
+        "max_via_error_curve_mm": list(tracker.max_via_error_curve_mm),
+        "end_error_curve_mm": list(tracker.end_error_curve_mm),
+    }
 
 
 def init_worker(parent: int | None = None) -> None:

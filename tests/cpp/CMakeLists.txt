@@ -26,6 +26,11 @@ if(TARGET pi2kcca_demo)
            --algorithm pi2 --iterations 2 --seed 7)
   set_tests_properties(pi2kcca_demo.every_algorithm PROPERTIES
     PASS_REGULAR_EXPRESSION "end point: Cartesian error")
+  # A task-space preset: the cost runs forward kinematics in the loop, and success is reported.
+  add_test(NAME pi2kcca_demo.task_space COMMAND pi2kcca_demo scara-two-via-task
+           --algorithm pi2_cma --iterations 3)
+  set_tests_properties(pi2kcca_demo.task_space PROPERTIES
+    PASS_REGULAR_EXPRESSION "scara-two-via-task.*via point 2 at 3.6 s: Cartesian error.*success \\(via <= 1 mm, end <= 5 mm\\): never met; not met at the end")
   add_test(NAME pi2kcca_demo.unknown_task COMMAND pi2kcca_demo no-such-task)
   # (A pass expression makes CTest ignore the exit status; the message is the stricter check.)
   set_tests_properties(pi2kcca_demo.unknown_task PROPERTIES

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
@@ -731,4 +732,51 @@ TEST(TaskErrorsMore, IntegersBeyondADoublesPrecisionAreNumbers) {
   EXPECT_NE(message.find("fixed joint 'q4' = -9223372036854775808 is outside its limits"),
             std::string::npos)
       << message;
+}
+
+TEST(SuccessTracker, AgreesWithTipErrorsOfEachMeanAndCountsRollouts) {
+  // Loose via tolerance, so that success comes within a few iterations.
+  std::string text = pi2kcca::preset_toml("scara-two-via-task");
+  text = edit(text, "via_mm = 1.0", "via_mm = 40.0");
+  const Task task = Task::from_toml(text);
+  pi2kcca::OptimizerConfig config;
+  config.algorithm = pi2kcca::Algorithm::kPi2Cma;
+  config.exploration = task.exploration();
+  config.n_rollouts = 7;
+  config.seed = 5;
+  pi2kcca::Optimizer optimizer(task.dmp(), task.cost(), config);
+  pi2kcca::SuccessTracker tracker(task, config.n_rollouts);
+  std::optional<int> first;
+  for (int p = 0; p <= 15; ++p) {
+    if (p > 0) optimizer.step();
+    const pi2kcca::TipErrors& seen = tracker.observe(p, optimizer.mean());
+    // Independently: the DMP's own roll-out of the same weights and a new solver.
+    const pi2kcca::TipErrors direct = task.tip_errors(optimizer.mean());
+    EXPECT_EQ(seen.via_mm, direct.via_mm) << p;
+    EXPECT_EQ(seen.end_mm, direct.end_mm) << p;
+    EXPECT_EQ(seen.within_tolerances, direct.within_tolerances) << p;
+    if (direct.within_tolerances && !first) first = p;
+    EXPECT_EQ(tracker.max_via_error_curve_mm().back(),
+              *std::max_element(direct.via_mm.begin(), direct.via_mm.end()));
+  }
+  ASSERT_TRUE(first.has_value()) << "40 mm should be met within 15 iterations";
+  EXPECT_EQ(tracker.first_iteration(), first);
+  EXPECT_EQ(tracker.rollouts_to_success(), *first * 7LL);
+  EXPECT_EQ(tracker.at_end(), task.tip_errors(optimizer.mean()).within_tolerances);
+  EXPECT_EQ(tracker.end_error_curve_mm().size(), 16u);
+  EXPECT_THROW(tracker.observe(15, optimizer.mean()), std::invalid_argument);
+  EXPECT_THROW(tracker.observe(16, Eigen::MatrixXd::Zero(2, 2)), std::invalid_argument);
+}
+
+TEST(Optimizer, EvaluateMeanIsTheCostOfTheMeansRollOut) {
+  for (const std::string name : {"scara-two-via", "sawyer-one-via-task"}) {
+    const Task task = pi2kcca::load_task(name);
+    pi2kcca::OptimizerConfig config;
+    config.exploration = task.exploration();
+    pi2kcca::Optimizer optimizer(task.dmp(), task.cost(), config);
+    for (int p = 0; p < 3; ++p) optimizer.step();
+    EXPECT_EQ(optimizer.evaluate_mean(),
+              task.cost().evaluate(task.dmp().rollout(optimizer.mean(), task.grid())).sum())
+        << name;
+  }
 }

@@ -21,6 +21,7 @@
 #include "pi2kcca/robots/kinematics_solver.hpp"
 #include "pi2kcca/robots/robot_model.hpp"
 #include "pi2kcca/robots/urdf_to_kdl.hpp"
+#include "pi2kcca/tasks/success.hpp"
 #include "pi2kcca/tasks/task.hpp"
 #include "pi2kcca/tasks/task_config.hpp"
 #include "pi2kcca/version.hpp"

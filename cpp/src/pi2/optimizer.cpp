@@ -60,7 +60,9 @@ Optimizer::Optimizer(const Dmp& dmp, const Cost& cost, const OptimizerConfig& co
   const int K = config.n_rollouts, D = dmp.n_dofs(), M = dmp.n_basis(), N = cost.n_steps();
   task_.reset(new Task{dmp, cost.clone(), DmpRollout(dmp, cost.grid(), K + 1),
                        RowMatrixXd::Zero(K + 1, N),
-                       Eigen::MatrixXd::Zero(M, (time_varying_ ? N : 1) * (K + 1) * D)});
+                       Eigen::MatrixXd::Zero(M, (time_varying_ ? N : 1) * (K + 1) * D),
+                       DmpRollout(dmp, cost.grid(), 1), RowMatrixXd::Zero(1, N),
+                       Eigen::MatrixXd::Zero(M, D)});
   initialise(dmp.weights());
 }
 
@@ -262,8 +264,17 @@ void Optimizer::step() {
 
 double Optimizer::evaluate_mean() {
   require(has_task(), "evaluate_mean() needs a built-in task");
-  const Trajectory trajectory = task_->dmp.rollout(mean_, task_->cost->grid());
-  return task_->cost->evaluate(trajectory).sum();
+  // The same roll-out and cost as Dmp::rollout and Cost::evaluate of a trajectory (a batch of
+  // one is integrated and scored by the same code), on buffers made once.
+  Task& task = *task_;
+  task.mean_weights = mean_.transpose();
+  task.mean_rollout.run(task.mean_weights);
+  task.cost->evaluate(task.mean_rollout, task.mean_costs);
+  const double total = task.mean_costs.sum();
+  if (!std::isfinite(total))
+    require_finite(task.mean_rollout.positions(), "the roll-out of the mean (it overflows a "
+                                                  "double: scale the weights down)");
+  return total;
 }
 
 }  // namespace pi2kcca

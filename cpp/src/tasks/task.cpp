@@ -280,17 +280,24 @@ TaskReport Task::evaluate(const Trajectory& t) const {
 }
 
 TipErrors Task::tip_errors(const Trajectory& t) const {
-  const int steps = grid_.n_steps(), n = n_joints();
-  require_shape(t.positions, steps, n, "trajectory positions (N x n)");
-  require_finite(t.positions, "trajectory positions");
+  require_shape(t.positions, grid_.n_steps(), n_joints(), "trajectory positions (N x n)");
+  KinematicsSolver solver(chain_);
+  return tip_errors(solver, t.positions);
+}
+
+TipErrors Task::tip_errors(KinematicsSolver& solver, const RowMatrixXd& positions) const {
+  const int steps = grid_.n_steps();
+  require(solver.n_joints() == n_joints(), "the kinematics solver has ", solver.n_joints(),
+          " joints, the task ", n_joints());
+  require_shape(positions, steps, n_joints(), "joint positions (N x n)");
+  require_finite(positions, "joint positions");
   constexpr double kDegreesPerRadian = 180.0 / 3.14159265358979323846;
   TipErrors errors;
-  KinematicsSolver solver(chain_);
   Eigen::Vector3d p;
   Eigen::Matrix3d r;
   bool within = true;
   for (const TaskViaPoint& via : via_points_) {
-    solver.tip_pose(&t.positions(via.step, 0), p, &r);
+    solver.tip_pose(&positions(via.step, 0), p, &r);
     errors.via_mm.push_back(1000.0 * (p - via.target_position).norm());
     within = within && errors.via_mm.back() <= config_.tolerances.via_mm;
     double angle = std::numeric_limits<double>::quiet_NaN();
@@ -302,7 +309,7 @@ TipErrors Task::tip_errors(const Trajectory& t) const {
     }
     errors.via_orientation_deg.push_back(angle);
   }
-  solver.tip_pose(&t.positions(steps - 1, 0), p);
+  solver.tip_pose(&positions(steps - 1, 0), p);
   errors.end_mm = 1000.0 * (p - end_position_).norm();
   errors.within_tolerances = within && errors.end_mm <= config_.tolerances.end_mm;
   return errors;

@@ -101,7 +101,7 @@ class Optimizer {
             double noise_free_cost = std::numeric_limits<double>::quiet_NaN());
   /// One whole iteration on the built-in task, in C++. Allocates nothing.
   void step();
-  /// J (the cost's total) of the current mean on the built-in task.
+  /// J (the cost's total) of the current mean on the built-in task. Allocates nothing.
   double evaluate_mean();
 
   /// Current mean weights (D x M).
@@ -130,6 +130,10 @@ class Optimizer {
     DmpRollout rollouts;  // K + 1: the samples, then the mean
     RowMatrixXd costs;    // (K + 1) x N
     Eigen::MatrixXd weights;  // M x ((K + 1) D)
+    // evaluate_mean()'s workspace: one roll-out, its costs (1 x N) and weights (M x D).
+    DmpRollout mean_rollout;
+    RowMatrixXd mean_costs;
+    Eigen::MatrixXd mean_weights;
   };
 
   void initialise(const Eigen::MatrixXd& initial_weights);

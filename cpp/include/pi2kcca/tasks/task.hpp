@@ -23,6 +23,7 @@
 #include "pi2kcca/dmp/demonstration.hpp"
 #include "pi2kcca/dmp/dmp.hpp"
 #include "pi2kcca/robots/kinematic_chain.hpp"
+#include "pi2kcca/robots/kinematics_solver.hpp"
 #include "pi2kcca/robots/robot_model.hpp"
 #include "pi2kcca/tasks/task_config.hpp"
 
@@ -159,6 +160,9 @@ class Task {
   /// the task's grid (N x n), or of the movement of the task's DMP with `weights` (D x M).
   TipErrors tip_errors(const Trajectory& trajectory) const;
   TipErrors tip_errors(const Eigen::MatrixXd& weights) const;
+  /// The same from joint positions (N x n, finite) with a caller's kinematics workspace, for
+  /// callers that measure often (SuccessTracker).
+  TipErrors tip_errors(KinematicsSolver& solver, const RowMatrixXd& positions) const;
   /// The tip's positions (N x 3, m) along joint positions (N x n) or a trajectory.
   RowMatrixXd end_effector_path(const RowMatrixXd& positions) const;
   RowMatrixXd end_effector_path(const Trajectory& trajectory) const;
