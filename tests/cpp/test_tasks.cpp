@@ -178,7 +178,9 @@ TEST(TaskToml, CostSpaceWeightsAndTolerances) {
   std::string text = pi2kcca::preset_toml("scara-two-via-task");
   text = edit(text, "via = 1e16", "via = 2e13");
   text = edit(text, "[success]\n", "[success]\norientation_deg = 3.5\n");
-  text = edit(text, "end_velocity = 1e3", "end_velocity = 5.0\njoint_limits = 7.0");
+  text = edit(text, "end_velocity = 1e3", "end_velocity = 5.0");
+  text = edit(text, "joint_limits = 1e14", "joint_limits = 7.0");
+  text = edit(text, "velocity_limits = 1e14", "velocity_limits = 0.0");
   const Task task = Task::from_toml(text);
   const auto& cost = dynamic_cast<const pi2kcca::TaskSpaceCost&>(task.cost());
   EXPECT_EQ(cost.weights().via, 2e13);

@@ -31,7 +31,7 @@ def test_the_task_space_cost_is_its_formula(sawyer):
     assert isinstance(cost, pi2kcca.TaskSpaceCost) and isinstance(cost, pi2kcca.Cost)
     assert task.cost_space == "task"
     w = cost.weights
-    out = task.dmp.rollout(task.grid, perturbed(task, 1))
+    out = task.dmp.rollout(task.grid, perturbed(task, 1, scale=400.0))  # too fast in places
     solver = pi2kcca.KinematicsSolver(task.chain)
     (via,) = task.via_points
     m, last = via.step, task.grid.n_steps - 1
@@ -40,14 +40,21 @@ def test_the_task_space_cost_is_its_formula(sawyer):
                 + w.end_velocity * np.sum(out.velocities[last] ** 2))
     immediate = 0.5 * (w.acceleration * np.sum(out.accelerations[:-1] ** 2, axis=1)
                        + w.forcing * np.sum(out.forcing[:-1] ** 2, axis=1))
+    chain = task.chain
+    beyond = np.maximum(0.0, np.maximum(out.positions - chain.upper_limits,
+                                        chain.lower_limits - out.positions))
+    too_fast = np.maximum(0.0, np.abs(out.velocities) - chain.velocity_limits)
+    limits = w.joint_limits * np.sum(beyond**2, axis=1) + w.velocity_limits * np.sum(
+        too_fast**2, axis=1)
+    assert limits.sum() > 0  # this perturbation is too fast somewhere: the term is tested
     per_step = cost.evaluate(out)
-    np.testing.assert_allclose(per_step[:-1] - immediate,
+    np.testing.assert_allclose(per_step[:-1] - immediate - limits[:-1],
                                np.where(np.arange(last) == m, via_term, 0.0),
                                rtol=1e-10, atol=1e-6 * via_term)
-    assert per_step[-1] == pytest.approx(end_term, rel=1e-10)
+    assert per_step[-1] == pytest.approx(end_term + limits[-1], rel=1e-10)
     parts = cost.breakdown(out)
     assert parts["via"] == pytest.approx(via_term, rel=1e-10)
-    assert parts["limits"] == 0.0
+    assert parts["limits"] == pytest.approx(limits.sum(), rel=1e-10)
     assert parts["total"] == pytest.approx(per_step.sum(), rel=1e-12)
 
 
@@ -180,6 +187,7 @@ def test_task_files_choose_the_space_with_clear_errors(tmp_path):
     joint = pi2kcca.preset_toml("scara-one-via")
     with pytest.raises(ValueError, match=r"\[cost\] joint_limits is a weight of the task-space"):
         pi2kcca.Task.from_toml(joint.replace("end = 1e3", "end = 1e3\njoint_limits = 1.0"))
-    limited = pi2kcca.Task.from_toml(text.replace("end_velocity = 1e3",
-                                                  "end_velocity = 1e3\nvelocity_limits = 1e9"))
+    limited = pi2kcca.Task.from_toml(text.replace("velocity_limits = 1e14",
+                                                  "velocity_limits = 1e9"))
     assert limited.cost.weights.velocity_limits == 1e9
+    assert limited.cost.weights.joint_limits == 1e14

@@ -5,7 +5,7 @@
 //   at each via time m:            w_via |p(q(m)) - p_v|^2
 //                                  + w_rot (3 - tr(R_v^T R(q(m))))   if the point has a rotation
 //   at the end N:                  w_end |p(q(N)) - p_g|^2 + w_end_vel sum_d yd_d(N)^2
-//   every step, if enabled:        w_lim sum_d (excess of q_d beyond its position limits)^2
+//   every step (0 turns it off):   w_lim sum_d (excess of q_d beyond its position limits)^2
 //                                  + w_vlim sum_d (excess of |yd_d| beyond its velocity limit)^2
 // p(q) and R(q) are the tool frame's position and orientation by forward kinematics (KDL) of the
 // chain; 3 - tr(R_v^T R) = 2 (1 - cos angle) ~ angle^2 for small angles. Costs stay per time step,
@@ -39,8 +39,12 @@ struct TaskSpaceWeights {
   double orientation = 3e13;
   double end = 1e16;              ///< w_end, per m^2 of the tool's distance from the end point
   double end_velocity = 1e3;      ///< w_end_vel, per (rad/s)^2 (or (m/s)^2) of final velocity
-  double joint_limits = 0.0;      ///< w_lim, per rad^2 (or m^2) beyond a position limit, per step
-  double velocity_limits = 0.0;   ///< w_vlim, per (rad/s)^2 (or (m/s)^2) beyond a velocity limit
+  /// w_lim, per rad^2 (or m^2) beyond a URDF position limit, every step (0: off). On by
+  /// default, so that a learned movement stays executable: 0.1 rad beyond a limit for 10 steps
+  /// costs what a 30 mm via miss does.
+  double joint_limits = 1e14;
+  /// w_vlim, per (rad/s)^2 (or (m/s)^2) beyond a URDF velocity limit, every step (0: off).
+  double velocity_limits = 1e14;
 };
 
 /// A via point for the tool: its position (m, the chain's base frame) at `time` (s), and
