@@ -61,6 +61,31 @@ def _positive_int(text: str) -> int:
     return value
 
 
+# The most iterations (and repeats) a run takes, as task files and the demo binary allow.
+MAX_ITERATIONS = 1_000_000
+
+
+def _iterations(text: str) -> int:
+    value = _positive_int(text)
+    if value > MAX_ITERATIONS:
+        raise argparse.ArgumentTypeError(
+            f"expected at most {MAX_ITERATIONS:,} iterations (as task files allow), got {value}")
+    return value
+
+
+def _repeats(text: str) -> int:
+    value = _positive_int(text)
+    if value > MAX_ITERATIONS:
+        raise argparse.ArgumentTypeError(
+            f"expected at most {MAX_ITERATIONS:,} repeats (as task files allow), got {value}")
+    return value
+
+
+def _plural(n: int, word: str, plural: str | None = None) -> str:
+    """'1 task', '3 tasks'."""
+    return f"{n} {word if n == 1 else (plural or word + 's')}"
+
+
 def _seed(text: str) -> int:
     try:
         value = int(text)
@@ -106,9 +131,19 @@ def _list(values: list[str] | None) -> list[str] | None:
 
 def _fit(args: argparse.Namespace) -> int:
     if args.csv:
+        # The minimum-jerk movement's flags mean nothing for a recording: say so rather than
+        # ignore them.
+        stray = [flag for flag, value in (("--start", args.start), ("--end", args.end),
+                                          ("--duration", args.duration)) if value is not None]
+        if stray:
+            raise UserError(f"{', '.join(stray)} describe the minimum-jerk demonstration; "
+                            "with --csv the recording gives the movement")
         demo = pi2kcca.load_demonstration_csv(args.csv, args.dt)
         source = f"the recording {args.csv}"
     else:
+        args.start = list(SCARA_START) if args.start is None else args.start
+        args.end = list(SCARA_END) if args.end is None else args.end
+        args.duration = 5.0 if args.duration is None else args.duration
         if len(args.start) != len(args.end):
             raise UserError(
                 f"--start has {len(args.start)} joints but --end has {len(args.end)}"
@@ -329,11 +364,15 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
     def on_start(total: int, reused: int) -> None:
         nonlocal bar
         n_tasks, n_alg = len(plan.tasks), len(plan.algorithms)
-        where = (f"{min(workers, max(total - reused, 1))} worker processes"
+        where = (_plural(min(workers, max(total - reused, 1)), "worker process",
+                         "worker processes")
                  if executor.name == "local" else executor.describe())
-        out.note(f"pi2kcca reproduce: {total} runs ({n_tasks} tasks x {n_alg} algorithms x "
-                 "repeats), " + (f"{reused} already done, " if reused else "")
-                 + f"{where} -> {output}")
+        repeats = sorted(set(plan.repeats.values()))
+        per_task = (_plural(repeats[0], "repeat") if len(repeats) == 1
+                    else "repeats " + "/".join(str(r) for r in repeats))
+        out.note(f"pi2kcca reproduce: {_plural(total, 'run')} ({_plural(n_tasks, 'task')} x "
+                 f"{_plural(n_alg, 'algorithm')} x {per_task}), "
+                 + (f"{reused} already done, " if reused else "") + f"{where} -> {output}")
         out.event("start", total=total, reused=reused, workers=workers, output=str(output),
                   plan=plan.describe())
         bar = _progress(total, reused, not (out.quiet or out.jsonl), "run", "runs")
@@ -418,10 +457,13 @@ def _sweep_into(args: argparse.Namespace, argv: list[str], out: _Output, sweep,
     def on_start(total: int, reused: int) -> None:
         nonlocal bar
         where = (executor.describe() if executor.name == "ray" else
-                 f"{min(executor.workers, max(total - reused, 1))} worker processes")
-        out.note(f"pi2kcca sweep {sweep.name}: {total} runs ({len(sweep.configurations)} "
-                 f"configurations x {len(sweep.tasks)} tasks x {len(sweep.algorithms)} "
-                 f"algorithms x {sweep.seeds} seeds), "
+                 _plural(min(executor.workers, max(total - reused, 1)), "worker process",
+                         "worker processes"))
+        out.note(f"pi2kcca sweep {sweep.name}: {_plural(total, 'run')} "
+                 f"({_plural(len(sweep.configurations), 'configuration')} x "
+                 f"{_plural(len(sweep.tasks), 'task')} x "
+                 f"{_plural(len(sweep.algorithms), 'algorithm')} x "
+                 f"{_plural(sweep.seeds, 'seed')}), "
                  + (f"{reused} already done, " if reused else "") + f"{where} -> {output}")
         out.event("start", total=total, reused=reused, output=str(output))
         bar = _progress(total, reused, not (out.quiet or out.jsonl), "run", "runs")
@@ -485,6 +527,10 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     exploration = options.get("exploration", task.exploration)
     out.text(f"pi2kcca run: {source.name} ({task.description}) with {label}, {iterations} "
              f"iterations, seed {args.seed}, lambda_init {exploration:g}")
+    out.event("start", task=source.name, algorithm=args.algorithm, iterations=iterations,
+              seed=args.seed, exploration=exploration, output=str(output),
+              cost_space=task.cost_space,
+              tolerances={"via_mm": task.tolerances.via_mm, "end_mm": task.tolerances.end_mm})
     j0 = None
 
     def on_iteration(p: int, optimizer) -> None:
@@ -670,7 +716,8 @@ def _add_executor_options(parser: argparse.ArgumentParser) -> None:
 def build_parser() -> argparse.ArgumentParser:
     from pi2kcca.experiment import ALGORITHMS
 
-    parser = _Parser(prog="pi2kcca", description=pi2kcca.__doc__)
+    # The package docstring without its reStructuredText markup (``x`` reads as x in a terminal).
+    parser = _Parser(prog="pi2kcca", description=pi2kcca.__doc__.replace("``", ""))
     parser.add_argument("--version", action="version", version=pi2kcca.__version__)
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
@@ -686,10 +733,10 @@ def build_parser() -> argparse.ArgumentParser:
                            help="preset names or task files (default: every preset)")
     reproduce.add_argument("--algorithms", nargs="+", metavar="ALGORITHM",
                            help=f"some of {', '.join(ALGORITHMS)} (default: all four)")
-    reproduce.add_argument("--repeats", type=_positive_int, metavar="N",
+    reproduce.add_argument("--repeats", type=_repeats, metavar="N",
                            help="independent runs per task and algorithm (default: the task's, "
                            "20 for the presets)")
-    reproduce.add_argument("--iterations", type=_positive_int, metavar="N",
+    reproduce.add_argument("--iterations", type=_iterations, metavar="N",
                            help="updates per run (default: the task's, 80 for the presets)")
     reproduce.add_argument("--seed", type=_seed, default=0, metavar="S",
                            help="base seed; each run's seed is derived from it and the run's "
@@ -740,7 +787,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "task file")
     run.add_argument("--algorithm", "-a", choices=ALGORITHMS, default="pi2_cma_kcca",
                      help="default: pi2_cma_kcca")
-    run.add_argument("--iterations", type=_positive_int, metavar="N",
+    run.add_argument("--iterations", type=_iterations, metavar="N",
                      help="updates (default: the task's, 80 for the presets)")
     run.add_argument("--seed", type=_seed, default=0, metavar="S", help="the optimiser's seed (default: 0)")
     run.add_argument("--output", "-o", metavar="DIR",
@@ -783,9 +830,11 @@ def build_parser() -> argparse.ArgumentParser:
         "paper's SCARA movement) or to a recorded CSV, and print the reproduction error.",
     )
     fit.add_argument("--csv", help="recorded demonstration: time column, one column per joint")
-    fit.add_argument("--start", type=_floats, default=list(SCARA_START), help="q1,q2,...")
-    fit.add_argument("--end", type=_floats, default=list(SCARA_END), help="q1,q2,...")
-    fit.add_argument("--duration", type=float, default=5.0, help="seconds (default 5)")
+    fit.add_argument("--start", type=_floats, help="q1,q2,... (default: the paper's SCARA "
+                     "start; not with --csv)")
+    fit.add_argument("--end", type=_floats, help="q1,q2,... (default: the paper's SCARA end; "
+                     "not with --csv)")
+    fit.add_argument("--duration", type=float, help="seconds (default 5; not with --csv)")
     fit.add_argument("--dt", type=float, default=0.01, help="time step in seconds (default 0.01)")
     fit.add_argument("--n-basis", type=int, default=10, help="basis functions M (default 10)")
     fit.add_argument("--method", choices=["least_squares", "lwr"], default="least_squares")

@@ -385,7 +385,13 @@ def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | No
                 n.removesuffix("-task"), its[n]))
         if wanted < 0:
             raise ExperimentError(f"figure iteration must be >= 0, got {wanted}")
-        # A short experiment (e.g. a test with 5 iterations) shows its last iteration.
+        given = isinstance(figure_iterations, int) or (
+            isinstance(figure_iterations, dict) and n in figure_iterations)
+        if given and wanted > its[n]:
+            raise ExperimentError(f"figure iteration {wanted} for '{n}' is beyond its "
+                                  f"{its[n]} iterations")
+        # A short experiment (e.g. a test with 5 iterations) shows its last iteration instead
+        # of the paper's (a default, not a request).
         figs[n] = min(wanted, its[n])
     if isinstance(figure_iterations, dict):
         stray = sorted(set(figure_iterations) - set(names))

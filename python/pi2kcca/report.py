@@ -235,6 +235,19 @@ def measured_order(stats: dict[str, Any], field: str) -> str:
     return " < ".join(f"{MD_LABELS.get(a, a)} ({sci(stats[a][field], 3)})" for a in ordered)
 
 
+def unlike_paper(results: dict[str, Any], name: str) -> str | None:
+    """Why a paper task's numbers do not compare with the paper's tables (another number of
+    iterations or repeats than its 80 and 20), or None when they do or the task is not the
+    paper's."""
+    if results["summary"][name]["paper"] is None:
+        return None
+    its, reps = results["plan"]["iterations"][name], results["plan"]["repeats"][name]
+    if (its, reps) == (80, 20):
+        return None
+    return (f"{its} iterations x {reps} repeats, not the paper's 80 x 20: the paper's values "
+            "and its ordering do not compare like for like")
+
+
 def ordering_line(summary: dict[str, Any], field: str, what: str) -> str:
     verdict = summary[f"ordering_reproduced_{field}"]
     if verdict is None:
@@ -282,7 +295,11 @@ def task_section(results: dict[str, Any], name: str) -> list[str]:
                      f"{sci(st['best'])} | {sci(st['median'])} | {sci(st['q1'])} – "
                      f"{sci(st['q3'])} | {via_err} | {st['best_run_end_error_mm']:.2f} |")
     lines += ["", ordering_line(s, "best", "best of the repeats"),
-              ordering_line(s, "median", "median of the repeats"), ""]
+              ordering_line(s, "median", "median of the repeats")]
+    caveat = unlike_paper(results, name)
+    if caveat:
+        lines.append(f"- **Caveat**: this experiment ran {caveat}.")
+    lines.append("")
     p = plan["figure_iterations"][name]
     cf = (lambda k: f" (cf. the paper's Figure {numbers[k]})") if numbers else (lambda k: "")
     lines += [f"![{name}: learning curves]({files['learning_curves']})", "",
@@ -367,8 +384,10 @@ def summary_table(results: dict[str, Any]) -> list[str]:
                          f"{sci(st['best'])} | {sci(st['median'])} | "
                          f"{st['successes_at_end']}/{st['repeats']} | {rollouts_text(st)} |")
         verdict = {True: "reproduced", False: "not reproduced", None: "not checked"}
+        caveat = unlike_paper(results, name)
         verdicts.append(f"{name}: {verdict[s['ordering_reproduced_best']]} on the best, "
-                        f"{verdict[s['ordering_reproduced_median']]} on the median")
+                        f"{verdict[s['ordering_reproduced_median']]} on the median"
+                        + (f" (with {caveat})" if caveat else ""))
     lines += ["", f"The paper's ordering {ORDERING_TEXT} in final cost: "
               + "; ".join(verdicts) + "."]
     return lines
@@ -460,8 +479,10 @@ def console_summary(results: dict[str, Any]) -> str:
                 f"{_rollouts_short(st):>11}")
         verdict = s["ordering_reproduced_best"]
         if verdict is not None:
+            caveat = unlike_paper(results, name)
             lines.append(f"  paper's ordering (best final cost): "
-                         f"{'reproduced' if verdict else 'not reproduced'}")
+                         f"{'reproduced' if verdict else 'not reproduced'}"
+                         + (f" (caveat: {caveat})" if caveat else ""))
     return "\n".join(lines)
 
 

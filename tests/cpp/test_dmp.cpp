@@ -276,3 +276,23 @@ TEST(Dmp, FiniteInputThatOverflowsIsRefused) {
                 .find("the resampled demonstration overflows a double"),
             std::string::npos);
 }
+
+// K D overflowed an int for K near 1e9 (a segfault); sizes that cannot be allocated are refused
+// with the size in the message, before anything is allocated.
+TEST(DmpRollout, HugeBatchesAreRefusedBeforeAllocating) {
+  const pi2kcca::TimeGrid grid(5.0, 0.01);
+  const pi2kcca::Dmp dmp(Eigen::VectorXd::Zero(3), Eigen::VectorXd::Ones(3), 5.0);
+  for (int k : {10000000, 750000000, 1000000000}) {
+    try {
+      pi2kcca::DmpRollout roller(dmp, grid, k);
+      ADD_FAILURE() << k;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("a DmpRollout of batch_size " + std::to_string(k) +
+                                           " (K) x 3 joints x 501 steps needs"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  EXPECT_LE(pi2kcca::max_workspace_bytes(), 16.0 * 1024 * 1024 * 1024);
+  EXPECT_EQ(pi2kcca::DmpRollout(dmp, grid, 100).batch_size(), 100);
+}

@@ -525,3 +525,17 @@ TEST(Pi2, CovariancesStaySymmetricPositiveDefiniteOver10000Iterations) {
   EXPECT_LE(largest, 1.0 + 1e-9);
   EXPECT_GE(largest, 0.99);
 }
+
+TEST(Optimizer, HugeRollOutCountsAreRefusedBeforeAllocating) {
+  const pi2kcca::TimeGrid grid(5.0, 0.01);
+  const pi2kcca::Dmp dmp(Eigen::VectorXd::Zero(3), Eigen::VectorXd::Ones(3), 5.0);
+  const pi2kcca::ViaPointCost cost(grid, Eigen::VectorXd::Ones(3), {});
+  pi2kcca::OptimizerConfig config;
+  config.n_rollouts = 1000000;
+  EXPECT_THROW(pi2kcca::Optimizer(dmp, cost, config), std::invalid_argument);
+  // The external optimiser has no roll-outs of its own, but the update's buffers are K x N.
+  EXPECT_THROW(pi2kcca::Optimizer(dmp.weights(), dmp.basis_matrix(grid), config),
+               std::invalid_argument);
+  config.n_rollouts = 1000;
+  EXPECT_EQ(pi2kcca::Optimizer(dmp, cost, config).n_rollouts(), 1000);
+}

@@ -655,3 +655,21 @@ TEST(RobotErrors, ADirectoryIsNotAUrdfFile) {
       message_of([] { RobotModel::from_urdf_file(std::string(::testing::TempDir())); });
   EXPECT_NE(message.find("it is a directory"), std::string::npos) << message;
 }
+
+// IkResult::position_error is the true distance, however small: KDL's Vector::Norm() read 0
+// below 1 um, so a tolerance under 1 um was reported met while the tip was 0.46 um away.
+TEST_F(Sawyer, IkPositionErrorIsTheTrueDistanceAndTightTolerancesHold) {
+  std::mt19937_64 random(7);
+  IkOptions options;
+  options.position_tolerance = 1e-9;
+  int zeros = 0;
+  for (int trial = 0; trial < 20; ++trial) {
+    const Eigen::Vector3d p = six_solver.position(random_configuration(six, random, 0.05));
+    const IkResult result = six_solver.solve_ik({p}, neutral6, options);
+    const double distance = (six_solver.position(result.q) - p).norm();
+    EXPECT_DOUBLE_EQ(result.position_error, distance) << trial;
+    if (result.success) EXPECT_LE(distance, 1e-9) << trial;
+    zeros += result.position_error == 0.0 && distance > 0.0;
+  }
+  EXPECT_EQ(zeros, 0);
+}

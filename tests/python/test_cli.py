@@ -100,7 +100,7 @@ def test_run_takes_every_optimiser_option_as_a_flag(tmp_path):
               "--output", str(tmp_path))
     assert out.returncode == 0, out.stderr
     events = [json.loads(line) for line in out.stdout.splitlines()]
-    assert [e["event"] for e in events] == ["iteration"] * 3 + ["done"]
+    assert [e["event"] for e in events] == ["start"] + ["iteration"] * 3 + ["done"]
     options = json.loads((tmp_path / "run.json").read_text())["options"]
     assert options["n_rollouts"] == 6 and options["n_elites"] == 4
     assert options["exploration"] == 50 and options["normalise_costs"] is False

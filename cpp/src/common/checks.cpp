@@ -1,5 +1,10 @@
 #include "pi2kcca/common/checks.hpp"
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+
 #include "pi2kcca/common/hot_loop.hpp"
 
 namespace pi2kcca {
@@ -20,6 +25,23 @@ PI2KCCA_HOT_LOOP bool all_finite(const double* data, std::ptrdiff_t n) {
   for (; i < n; ++i) rest += data[i] * 0.0;
   const simd::Vec4 sum = (s0 + s1) + (s2 + s3);
   return sum[0] + sum[1] + sum[2] + sum[3] + rest == 0.0;
+}
+
+double max_workspace_bytes() {
+  constexpr double kCap = 16.0 * 1024 * 1024 * 1024;
+  const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGESIZE);
+  if (pages <= 0 || page <= 0) return kCap;
+  return std::min(kCap, 0.5 * static_cast<double>(pages) * static_cast<double>(page));
+}
+
+void require_workspace(double bytes, const std::string& what) {
+  const double limit = max_workspace_bytes();
+  if (bytes <= limit) return;
+  char needed[32], allowed[32];
+  std::snprintf(needed, sizeof needed, "%.3g", bytes / 1e9);
+  std::snprintf(allowed, sizeof allowed, "%.3g", limit / 1e9);
+  fail(what, " needs ", needed, " GB of buffers; pi2kcca allocates at most ", allowed,
+       " GB for one object (16 GiB, or half of this machine's memory)");
 }
 
 }  // namespace pi2kcca

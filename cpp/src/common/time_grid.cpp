@@ -1,6 +1,7 @@
 #include "pi2kcca/common/time_grid.hpp"
 
 #include <cmath>
+#include <cstdio>
 
 #include "pi2kcca/common/checks.hpp"
 
@@ -23,7 +24,15 @@ TimeGrid::TimeGrid(double duration, double dt) : duration_(duration), dt_(dt) {
   require(std::abs(steps - whole) <= kGridTolerance * std::max(1.0, steps),
           "duration (", duration, " s) must be a whole number of time steps dt = ", dt,
           " s; it is ", steps, " steps");
-  require(whole < 1e8, "duration / dt = ", whole, " steps is more than the 1e8 supported");
+  // Stated like the task files' limit (task_config.hpp, kMaxTaskSteps): whole numbers.
+  if (!(whole < 1e8)) {
+    // Whole numbers, as the task files' limit states its own (kMaxTaskSteps): to_chars writes
+    // 1e8 as "1e+08".
+    char steps_text[40];
+    std::snprintf(steps_text, sizeof steps_text, "%.0f", whole);
+    fail("duration / dt = ", steps_text,
+         " steps is more than the 99999999 a time grid holds (task files allow 1000000)");
+  }
   n_steps_ = static_cast<int>(whole) + 1;
 }
 

@@ -146,8 +146,14 @@ Trajectory Dmp::rollout(const Eigen::MatrixXd& weights, const TimeGrid& grid) co
 DmpRollout::DmpRollout(const Dmp& dmp, const TimeGrid& grid, int batch_size)
     : grid_(grid), batch_size_(batch_size), n_dofs_(dmp.n_dofs()) {
   require(batch_size >= 1, "batch_size (K) must be >= 1, got ", batch_size);
-  const int columns = batch_size * n_dofs_;
   const int steps = grid.n_steps();
+  // Sizes in double first: K D overflowed an int (a segfault) for K near 1e9.
+  const double wide = static_cast<double>(batch_size) * n_dofs_;
+  require_workspace(8.0 * wide * (4.0 * steps + dmp.n_basis() + 3.0),
+                    "a DmpRollout of batch_size " + std::to_string(batch_size) + " (K) x " +
+                        std::to_string(n_dofs_) + " joints x " + std::to_string(steps) +
+                        " steps");
+  const int columns = batch_size * n_dofs_;
   basis_ = dmp.basis_matrix(grid);
 
   const Eigen::VectorXd scale = dmp.forcing_scale();

@@ -45,13 +45,31 @@ OptimizerConfig validated(OptimizerConfig config) {
   return config;
 }
 
+// The config validated, after checking that the buffers of an optimiser of D joints, M basis
+// functions and N steps (and, with a built-in task, its roll-outs) fit in memory: before any of
+// them is allocated, since n_rollouts = 1e6 grew to 24 GB until the kernel killed the process.
+OptimizerConfig validated(const OptimizerConfig& config, int D, int M, int N, bool task) {
+  OptimizerConfig out = validated(config);
+  const double K = out.n_rollouts, noise_steps = out.time_varying_noise ? N : 1.0;
+  // The update's per-step costs, probabilities and projections; samples, noise and
+  // exploration; and a task's 4 roll-out buffers of N x (K + 1) D and its costs and weights.
+  double bytes = 8.0 * (4.0 * K * N + 2.0 * N * M + 4.0 * M * K * D * noise_steps);
+  if (task) bytes += 8.0 * ((K + 1) * D * (4.0 * N + M * noise_steps) + (K + 1) * N);
+  require_workspace(bytes, "an Optimizer with n_rollouts " + std::to_string(out.n_rollouts) +
+                               " (K) on " + std::to_string(D) + " joints x " +
+                               std::to_string(N) + " steps x " + std::to_string(M) +
+                               " basis functions" +
+                               (out.time_varying_noise ? " and time-varying noise" : ""));
+  return out;
+}
+
 bool is_cma(Algorithm a) { return a == Algorithm::kPi2Cma || a == Algorithm::kPi2CmaKcca; }
 bool is_kcca(Algorithm a) { return a == Algorithm::kPi2Kcca || a == Algorithm::kPi2CmaKcca; }
 
 }  // namespace
 
 Optimizer::Optimizer(const Dmp& dmp, const Cost& cost, const OptimizerConfig& config)
-    : config_(validated(config)), time_varying_(config.time_varying_noise),
+    : config_(validated(config, dmp.n_dofs(), dmp.n_basis(), cost.n_steps(), true)), time_varying_(config.time_varying_noise),
       update_(dmp.basis_matrix(cost.grid()), dmp.n_dofs(), config_.n_rollouts, config_.n_elites,
               config_.softmax, config_.control_cost),
       covariance_update_(dmp.n_basis(), cost.n_steps()), random_(config.seed) {
@@ -68,7 +86,8 @@ Optimizer::Optimizer(const Dmp& dmp, const Cost& cost, const OptimizerConfig& co
 
 Optimizer::Optimizer(const Eigen::MatrixXd& initial_weights, const RowMatrixXd& basis,
                      const OptimizerConfig& config)
-    : config_(validated(config)), time_varying_(config.time_varying_noise),
+    : config_(validated(config, static_cast<int>(initial_weights.rows()),
+                        static_cast<int>(basis.cols()), static_cast<int>(basis.rows()), false)), time_varying_(config.time_varying_noise),
       update_(basis, static_cast<int>(initial_weights.rows()), config_.n_rollouts,
               config_.n_elites, config_.softmax, config_.control_cost),
       covariance_update_(static_cast<int>(basis.cols()), static_cast<int>(basis.rows())),

@@ -166,7 +166,10 @@ class IkSearch {
     q.data = attempt.q;
     KDL::Frame frame;
     fk_.JntToCart(q, frame);
-    attempt.position_error = (frame.p - goal_.p).Norm();
+    // Not KDL's Vector::Norm(): it returns 0 when the largest component is below its eps
+    // (1e-6 by default), so errors under 1 um read 0 and a tighter tolerance was never enforced.
+    const KDL::Vector e = frame.p - goal_.p;
+    attempt.position_error = std::sqrt(e.x() * e.x() + e.y() * e.y() + e.z() * e.z());
     KDL::Vector axis;
     attempt.orientation_error =
         position_only_ ? 0.0 : (goal_.M.Inverse() * frame.M).GetRotAngle(axis);

@@ -90,4 +90,13 @@ std::string format_vector(const Eigen::DenseBase<Derived>& v) {
   return out.str();
 }
 
+/// The most memory one object of pi2kcca allocates for its buffers (a DmpRollout, an Optimizer):
+/// 16 GiB, or half of this machine's physical memory if that is less. Sizes beyond it are a
+/// mistake (a batch of a billion roll-outs), refused before anything is allocated.
+double max_workspace_bytes();
+
+/// Throws std::invalid_argument if `bytes` (computed in double, so that it cannot overflow) is
+/// more than max_workspace_bytes(): "<what> needs 36 GB of buffers; at most 12 GB ...".
+void require_workspace(double bytes, const std::string& what);
+
 }  // namespace pi2kcca

@@ -1,0 +1,123 @@
+"""Sharp edges a newcomer found (issue 16), each fixed: sizes that would overflow or exhaust
+memory are refused before anything is allocated, limits are checked and stated alike, flags
+that would be ignored are refused, and the command line's texts say what they mean."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import pi2kcca
+
+
+def cli(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "pi2kcca", *args], capture_output=True,
+                          text=True, timeout=timeout, check=False)
+
+
+def one_line_error(out):
+    assert out.returncode == 2, (out.returncode, out.stderr)
+    assert out.stderr.count("\n") == 1 and "Traceback" not in out.stderr, out.stderr
+    return out.stderr
+
+
+@pytest.fixture(scope="module")
+def task():
+    return pi2kcca.load_task("scara-two-via")
+
+
+@pytest.mark.parametrize("batch_size", [10_000_000, 100_000_000, 750_000_000, 1_000_000_000])
+def test_huge_roll_out_batches_are_refused_before_allocating(task, batch_size):
+    # 750e6 x 3 columns overflowed an int and killed the interpreter; 1e7 and 1e8 gave a bare
+    # MemoryError.
+    with pytest.raises(ValueError, match=rf"a DmpRollout of batch_size {batch_size} \(K\) x 3 "
+                       r"joints x 501 steps needs [0-9.e+]+ GB of buffers; pi2kcca allocates "
+                       r"at most [0-9.]+ GB"):
+        pi2kcca.DmpRollout(task.dmp, task.grid, batch_size=batch_size)
+    assert pi2kcca.DmpRollout(task.dmp, task.grid, batch_size=1000).batch_size == 1000
+
+
+def test_huge_optimisers_are_refused_before_allocating(task):
+    with pytest.raises(ValueError, match=r"an Optimizer with n_rollouts 1000000 \(K\) on 3 "
+                       r"joints x 501 steps x 10 basis functions needs [0-9.]+ GB"):
+        pi2kcca.Optimizer(task.dmp, task.cost, n_rollouts=10**6)
+    with pytest.raises(ValueError, match=r"and time-varying noise needs"):
+        pi2kcca.Optimizer(task.dmp, task.cost, n_rollouts=10**5, time_varying_noise=True)
+    out = cli("run", "scara-two-via", "--n-rollouts", "100000000", "--no-figures")
+    assert "needs" in one_line_error(out) and "GB of buffers" in out.stderr
+
+
+def test_the_workspace_limit_is_at_most_16_gib():
+    # (The check itself runs in C++; a DmpRollout just under the limit is accepted above.)
+    with pytest.raises(ValueError, match="16 GiB, or half of this machine's memory"):
+        pi2kcca.Optimizer(pi2kcca.load_task("sawyer-one-via").dmp,
+                          pi2kcca.load_task("sawyer-one-via").cost, n_rollouts=2**30)
+
+
+@pytest.mark.parametrize("args", [["run", "scara-two-via"], ["reproduce"]])
+def test_iterations_and_repeats_are_capped_like_task_files(args, tmp_path):
+    out = cli(*args, "--iterations", "100000000000000000000", "--output", str(tmp_path / "o"))
+    assert "at most 1,000,000 iterations" in one_line_error(out)
+    if args[0] == "reproduce":
+        out = cli(*args, "--repeats", "1000001", "--output", str(tmp_path / "o"))
+        assert "at most 1,000,000 repeats" in one_line_error(out)
+
+
+def test_run_jsonl_starts_with_a_start_event(tmp_path):
+    out = cli("run", "scara-one-via-task", "--iterations", "2", "--no-figures", "--jsonl",
+              "--output", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    events = [json.loads(line) for line in out.stdout.splitlines()]
+    assert events[0]["event"] == "start"
+    assert events[0]["task"] == "scara-one-via-task" and events[0]["iterations"] == 2
+    assert events[0]["cost_space"] == "task"
+    assert [e["event"] for e in events[1:]] == ["iteration"] * 3 + ["done"]
+
+
+def test_the_progress_header_counts_everything_in_good_english(tmp_path):
+    out = cli("reproduce", "--tasks", "scara-one-via", "--algorithms", "pi2", "--repeats", "2",
+              "--iterations", "2", "--workers", "1", "--output", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    header = next(line for line in out.stderr.splitlines() if "pi2kcca reproduce:" in line)
+    assert "2 runs (1 task x 1 algorithm x 2 repeats), 1 worker process ->" in header
+
+
+def test_a_short_run_is_not_set_beside_the_papers_tables_without_a_caveat(tmp_path):
+    out = cli("reproduce", "--tasks", "scara-one-via", "--repeats", "2", "--iterations", "3",
+              "--output", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    assert "caveat: 3 iterations x 2 repeats, not the paper's 80 x 20" in out.stdout
+    report = (tmp_path / "report.md").read_text()
+    assert "**Caveat**: this experiment ran 3 iterations x 2 repeats" in report
+
+
+def test_top_level_help_has_no_restructuredtext_markup():
+    out = cli("--help")
+    assert out.returncode == 0 and "``" not in out.stdout
+    assert "pi2kcca._core" in out.stdout
+
+
+def test_a_figure_iteration_beyond_the_run_is_refused(tmp_path):
+    out = cli("reproduce", "--tasks", "scara-one-via", "--iterations", "2",
+              "--figure-iteration", "100", "--output", str(tmp_path))
+    assert "figure iteration 100 for 'scara-one-via' is beyond its 2 iterations" in (
+        one_line_error(out))
+
+
+def test_fit_refuses_flags_it_would_ignore(tmp_path):
+    csv = tmp_path / "demo.csv"
+    times = np.arange(0, 1.01, 0.01)
+    rows = "\n".join(f"{t:.2f},{np.sin(t):.6f},{np.cos(t):.6f}" for t in times)
+    csv.write_text("time,a,b\n" + rows + "\n")
+    out = cli("fit", "--csv", str(csv), "--start", "1,2,3")
+    assert "--start describe the minimum-jerk demonstration; with --csv" in one_line_error(out)
+    out = cli("fit", "--csv", str(csv))
+    assert out.returncode == 0, out.stderr
+
+
+def test_time_grid_limits_are_stated_in_whole_numbers():
+    with pytest.raises(ValueError, match=r"duration / dt = 100000000 steps is more than the "
+                       r"99999999 a time grid holds \(task files allow 1000000\)"):
+        pi2kcca.TimeGrid(1e6, 0.01)
