@@ -12,6 +12,7 @@ add_library(pi2kcca_core STATIC
   src/kcca/kernels.cpp
   src/kcca/outer_loop.cpp
   src/kcca/prediction.cpp
+  src/cost/cost.cpp
   src/cost/task_space_cost.cpp
   src/cost/via_point_cost.cpp
   src/pi2/optimizer.cpp

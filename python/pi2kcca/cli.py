@@ -65,20 +65,21 @@ def _positive_int(text: str) -> int:
 MAX_ITERATIONS = 1_000_000
 
 
-def _iterations(text: str) -> int:
-    value = _positive_int(text)
-    if value > MAX_ITERATIONS:
-        raise argparse.ArgumentTypeError(
-            f"expected at most {MAX_ITERATIONS:,} iterations (as task files allow), got {value}")
-    return value
+def _at_most_a_million(what: str):
+    """An argparse type: a whole number in [1, MAX_ITERATIONS] of `what` (iterations,
+    repeats)."""
+
+    def parse(text: str) -> int:
+        value = _positive_int(text)
+        if value > MAX_ITERATIONS:
+            raise argparse.ArgumentTypeError(
+                f"expected at most {MAX_ITERATIONS:,} {what} (as task files allow), got {value}")
+        return value
+
+    return parse
 
 
-def _repeats(text: str) -> int:
-    value = _positive_int(text)
-    if value > MAX_ITERATIONS:
-        raise argparse.ArgumentTypeError(
-            f"expected at most {MAX_ITERATIONS:,} repeats (as task files allow), got {value}")
-    return value
+_iterations, _repeats = _at_most_a_million("iterations"), _at_most_a_million("repeats")
 
 
 def _plural(n: int, word: str, plural: str | None = None) -> str:

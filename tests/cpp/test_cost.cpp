@@ -5,29 +5,12 @@
 #include <cmath>
 
 #include "pi2kcca/pi2kcca.hpp"
+#include "small_trajectory.hpp"
 
 using pi2kcca::CostWeights;
 using pi2kcca::TimeGrid;
+using pi2kcca::testing::small_trajectory;
 using pi2kcca::ViaPointCost;
-
-namespace {
-
-pi2kcca::Trajectory small_trajectory() {
-  // 2 joints, 5 steps (dt = 0.5 s): hand-picked numbers.
-  pi2kcca::Trajectory t;
-  t.times = Eigen::VectorXd::LinSpaced(5, 0.0, 2.0);
-  t.positions.resize(5, 2);
-  t.velocities.resize(5, 2);
-  t.accelerations.resize(5, 2);
-  t.forcing.resize(5, 2);
-  t.positions << 0, 1, 0.2, 1.1, 0.5, 1.3, 0.8, 1.4, 0.9, 1.5;
-  t.velocities << 0, 0, 0.4, 0.2, 0.6, 0.3, 0.5, 0.2, 0.1, 0.05;
-  t.accelerations << 1, -1, 0.5, 0.2, 0.0, 0.1, -0.4, -0.3, -0.8, -0.2;
-  t.forcing << 2, 1, 1, 0.5, 0.5, 0.2, 0.1, 0.1, 0.0, 0.0;
-  return t;
-}
-
-}  // namespace
 
 TEST(ViaPointCost, MatchesEquation17ByHand) {
   const TimeGrid grid(2.0, 0.5);

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "pi2kcca/pi2kcca.hpp"
+#include "small_trajectory.hpp"
 
 using pi2kcca::KinematicChain;
 using pi2kcca::RobotModel;
@@ -18,6 +19,7 @@ using pi2kcca::TaskSpaceCost;
 using pi2kcca::TaskSpaceViaPoint;
 using pi2kcca::TaskSpaceWeights;
 using pi2kcca::TimeGrid;
+using pi2kcca::testing::small_trajectory;
 
 namespace {
 
@@ -44,20 +46,6 @@ Eigen::Vector3d planar_tip(double q1, double q2) {
           0.3 * std::sin(q1) + 0.2 * std::sin(q1 + q2), 0.1};
 }
 
-// 5 steps of dt = 0.5 s, 2 joints: hand-picked numbers.
-pi2kcca::Trajectory small_trajectory() {
-  pi2kcca::Trajectory t;
-  t.times = Eigen::VectorXd::LinSpaced(5, 0.0, 2.0);
-  t.positions.resize(5, 2);
-  t.velocities.resize(5, 2);
-  t.accelerations.resize(5, 2);
-  t.forcing.resize(5, 2);
-  t.positions << 0, 1, 0.2, 1.1, 0.5, 1.3, 0.8, 1.4, 0.9, 1.5;
-  t.velocities << 0, 0, 0.4, 0.2, 0.6, 0.3, 0.5, 0.2, 0.1, 0.05;
-  t.accelerations << 1, -1, 0.5, 0.2, 0.0, 0.1, -0.4, -0.3, -0.8, -0.2;
-  t.forcing << 2, 1, 1, 0.5, 0.5, 0.2, 0.1, 0.1, 0.0, 0.0;
-  return t;
-}
 
 Eigen::Matrix3d rotation_z(double angle) {
   Eigen::Matrix3d r;

@@ -73,15 +73,8 @@ void TaskSpaceCost::evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd,
   const double w_acc = 0.5 * weights_.acceleration, w_f = 0.5 * weights_.forcing;
   detail::immediate_costs(steps, rollouts, dofs, columns, ydd.data(), af.data(), w_acc, w_f,
                           costs, stride);
-  if (parts) {
-    Eigen::VectorXd part(steps);
-    detail::immediate_costs(steps, 1, dofs, columns, ydd.data(), af.data(), w_acc, 0.0,
-                            part.data(), 0);
-    parts->acceleration += part.sum();
-    detail::immediate_costs(steps, 1, dofs, columns, ydd.data(), af.data(), 0.0, w_f,
-                            part.data(), 0);
-    parts->forcing += part.sum();
-  }
+  if (parts)
+    detail::add_immediate_parts(steps, dofs, columns, ydd.data(), af.data(), w_acc, w_f, *parts);
 
   std::lock_guard<std::mutex> lock(workspace_->mutex);
   KinematicsSolver& solver = workspace_->solver;
@@ -131,38 +124,6 @@ void TaskSpaceCost::evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd,
       if (parts) parts->limits += c;
     }
   }
-}
-
-void TaskSpaceCost::evaluate(const DmpRollout& rollouts, Eigen::Ref<RowMatrixXd> costs) const {
-  detail::check_batch(*this, rollouts, costs);
-  evaluate_rows(rollouts.positions(), rollouts.velocities(), rollouts.accelerations(),
-                rollouts.forcing(), static_cast<int>(costs.rows()), costs.data(),
-                costs.outerStride(), nullptr);
-}
-
-Eigen::VectorXd TaskSpaceCost::evaluate(const Trajectory& t) const {
-  require_shape(t.positions, n_steps(), n_dofs(), "trajectory positions (N x D)");
-  require_shape(t.velocities, n_steps(), n_dofs(), "trajectory velocities (N x D)");
-  require_shape(t.accelerations, n_steps(), n_dofs(), "trajectory accelerations (N x D)");
-  require_shape(t.forcing, n_steps(), n_dofs(), "trajectory forcing (N x D)");
-  require_finite(t.positions, "trajectory positions");
-  Eigen::VectorXd costs(n_steps());
-  evaluate_rows(t.positions, t.velocities, t.accelerations, t.forcing, 1, costs.data(),
-                costs.size(), nullptr);
-  return costs;
-}
-
-CostBreakdown TaskSpaceCost::breakdown(const Trajectory& t) const {
-  require_shape(t.positions, n_steps(), n_dofs(), "trajectory positions (N x D)");
-  require_shape(t.velocities, n_steps(), n_dofs(), "trajectory velocities (N x D)");
-  require_shape(t.accelerations, n_steps(), n_dofs(), "trajectory accelerations (N x D)");
-  require_shape(t.forcing, n_steps(), n_dofs(), "trajectory forcing (N x D)");
-  require_finite(t.positions, "trajectory positions");
-  Eigen::VectorXd costs(n_steps());
-  CostBreakdown parts;
-  evaluate_rows(t.positions, t.velocities, t.accelerations, t.forcing, 1, costs.data(),
-                costs.size(), &parts);
-  return parts;
 }
 
 }  // namespace pi2kcca

@@ -88,16 +88,6 @@ void immediate_costs(int steps, int rollouts, int dofs, int columns, const doubl
   immediate_costs_kernel(steps, rollouts, dofs, columns, ydd, af, w_acc, w_f, costs, stride);
 }
 
-void check_batch(const Cost& cost, const DmpRollout& rollouts,
-                 const Eigen::Ref<RowMatrixXd>& costs) {
-  require(rollouts.n_dofs() == cost.n_dofs(), "the roll-outs have ", rollouts.n_dofs(),
-          " joints, the cost ", cost.n_dofs());
-  require(rollouts.n_steps() == cost.n_steps(), "the roll-outs have ", rollouts.n_steps(),
-          " steps, the cost ", cost.n_steps());
-  require(costs.cols() == cost.n_steps() && costs.rows() <= rollouts.batch_size(),
-          "costs must be (K, N) with K <= ", rollouts.batch_size(), " and N = ", cost.n_steps());
-}
-
 }  // namespace detail
 
 void ViaPointCost::evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd,
@@ -107,15 +97,8 @@ void ViaPointCost::evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd,
   const double w_acc = 0.5 * weights_.acceleration, w_f = 0.5 * weights_.forcing;
   detail::immediate_costs(steps, rollouts, dofs, columns, ydd.data(), af.data(), w_acc, w_f, costs,
                           stride);
-  if (parts) {  // the immediate cost's two parts, each from the same kernel (one roll-out)
-    Eigen::VectorXd part(steps);
-    detail::immediate_costs(steps, 1, dofs, columns, ydd.data(), af.data(), w_acc, 0.0,
-                            part.data(), 0);
-    parts->acceleration += part.sum();
-    detail::immediate_costs(steps, 1, dofs, columns, ydd.data(), af.data(), 0.0, w_f,
-                            part.data(), 0);
-    parts->forcing += part.sum();
-  }
+  if (parts)
+    detail::add_immediate_parts(steps, dofs, columns, ydd.data(), af.data(), w_acc, w_f, *parts);
   for (int k = 0; k < rollouts; ++k) {
     const int column0 = k * dofs;
     double* row = costs + k * stride;
@@ -137,30 +120,6 @@ void ViaPointCost::evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd,
     row[steps - 1] += weights_.end * end;
     if (parts) parts->end += weights_.end * end;
   }
-}
-
-void ViaPointCost::evaluate(const DmpRollout& rollouts, Eigen::Ref<RowMatrixXd> costs) const {
-  detail::check_batch(*this, rollouts, costs);
-  evaluate_rows(rollouts.positions(), rollouts.velocities(), rollouts.accelerations(),
-                rollouts.forcing(), static_cast<int>(costs.rows()), costs.data(),
-                costs.outerStride(), nullptr);
-}
-
-Eigen::VectorXd ViaPointCost::evaluate(const Trajectory& t) const {
-  require_shape(t.positions, n_steps(), n_dofs(), "trajectory positions (N x D)");
-  Eigen::VectorXd costs(n_steps());
-  evaluate_rows(t.positions, t.velocities, t.accelerations, t.forcing, 1, costs.data(),
-                costs.size(), nullptr);
-  return costs;
-}
-
-CostBreakdown ViaPointCost::breakdown(const Trajectory& t) const {
-  require_shape(t.positions, n_steps(), n_dofs(), "trajectory positions (N x D)");
-  Eigen::VectorXd costs(n_steps());
-  CostBreakdown parts;
-  evaluate_rows(t.positions, t.velocities, t.accelerations, t.forcing, 1, costs.data(),
-                costs.size(), &parts);
-  return parts;
 }
 
 }  // namespace pi2kcca

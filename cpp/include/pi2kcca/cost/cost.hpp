@@ -38,16 +38,28 @@ class Cost {
 
   /// Per-step costs of the first `costs.rows()` roll-outs of a batch: costs is K x N, row k.
   /// Allocates nothing.
-  virtual void evaluate(const DmpRollout& rollouts, Eigen::Ref<RowMatrixXd> costs) const = 0;
+  void evaluate(const DmpRollout& rollouts, Eigen::Ref<RowMatrixXd> costs) const;
   /// The same for one trajectory: (N).
-  virtual Eigen::VectorXd evaluate(const Trajectory& trajectory) const = 0;
+  Eigen::VectorXd evaluate(const Trajectory& trajectory) const;
   /// The parts for one trajectory; their total() equals evaluate(trajectory).sum().
-  virtual CostBreakdown breakdown(const Trajectory& trajectory) const = 0;
+  CostBreakdown breakdown(const Trajectory& trajectory) const;
 
  protected:
   Cost() = default;
   Cost(const Cost&) = default;
   Cost& operator=(const Cost&) = default;
+
+  /// What a cost implements: the per-step costs of the first `rollouts` roll-outs from buffers
+  /// laid out as DmpRollout's (N rows; row n holds roll-out k's joints in columns k D .. k D +
+  /// D - 1), into row k of `costs`, rows `stride` apart; and, if `parts` is not null, their
+  /// parts added into it. The shapes are checked by the caller. Allocates nothing when `parts`
+  /// is null.
+  virtual void evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd, const RowMatrixXd& ydd,
+                             const RowMatrixXd& af, int rollouts, double* costs,
+                             Eigen::Index stride, CostBreakdown* parts) const = 0;
+
+ private:
+  void check_trajectory(const Trajectory& trajectory) const;
 };
 
 namespace detail {
@@ -60,8 +72,10 @@ void immediate_costs(int steps, int rollouts, int dofs, int columns, const doubl
                      const double* af, double w_acc, double w_f, double* costs,
                      std::ptrdiff_t stride);
 
-/// Checks the shapes of a batch against a cost (throws std::invalid_argument naming them).
-void check_batch(const Cost& cost, const DmpRollout& rollouts, const Eigen::Ref<RowMatrixXd>& costs);
+/// Adds the two parts of the immediate cost of one roll-out (as immediate_costs computes them)
+/// to `parts`: for breakdown(), not a hot path.
+void add_immediate_parts(int steps, int dofs, int columns, const double* ydd, const double* af,
+                         double w_acc, double w_f, CostBreakdown& parts);
 
 }  // namespace detail
 

@@ -78,17 +78,14 @@ class TaskSpaceCost final : public Cost {
   const std::vector<int>& via_steps() const { return via_steps_; }
   const TaskSpaceWeights& weights() const { return weights_; }
 
-  /// Per-step costs of a batch (K x N); allocates nothing. Thread-safe: calls on one object
-  /// take turns on its kinematics workspace (an optimiser has its own copy).
-  void evaluate(const DmpRollout& rollouts, Eigen::Ref<RowMatrixXd> costs) const override;
-  Eigen::VectorXd evaluate(const Trajectory& trajectory) const override;
-  CostBreakdown breakdown(const Trajectory& trajectory) const override;
+  // evaluate() and breakdown() are Cost's. Thread-safe: calls on one object take turns on its
+  // kinematics workspace (an optimiser has its own copy).
 
  private:
   struct Workspace;
   void evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd, const RowMatrixXd& ydd,
                      const RowMatrixXd& af, int rollouts, double* costs, Eigen::Index stride,
-                     CostBreakdown* parts) const;
+                     CostBreakdown* parts) const override;
 
   KinematicChain chain_;
   TimeGrid grid_;

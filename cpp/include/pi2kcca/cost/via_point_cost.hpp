@@ -48,20 +48,12 @@ class ViaPointCost final : public Cost {
   const std::vector<int>& via_steps() const { return via_steps_; }
   const CostWeights& weights() const { return weights_; }
 
-  /// Per-step costs of the first `costs.rows()` roll-outs of a batch: costs is K x N, row k.
-  /// Allocates nothing.
-  void evaluate(const DmpRollout& rollouts, Eigen::Ref<RowMatrixXd> costs) const override;
-  /// The same for one trajectory: (N).
-  Eigen::VectorXd evaluate(const Trajectory& trajectory) const override;
-  /// Eq. (17)'s parts for one trajectory (`limits` is 0).
-  CostBreakdown breakdown(const Trajectory& trajectory) const override;
+  // evaluate() and breakdown() are Cost's; breakdown's `limits` is 0.
 
  private:
-  // The per-step costs of the first `rollouts` roll-outs from buffers laid out as DmpRollout's
-  // (row n, column k D + d): row k of `costs`, rows `stride` apart. Parts sum over them.
   void evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd, const RowMatrixXd& ydd,
                      const RowMatrixXd& af, int rollouts, double* costs, Eigen::Index stride,
-                     CostBreakdown* parts) const;
+                     CostBreakdown* parts) const override;
 
   TimeGrid grid_;
   Eigen::VectorXd goal_;
