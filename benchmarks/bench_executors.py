@@ -1,6 +1,6 @@
 """Scheduling overhead per run of the Ray executor against the local one (pi2kcca.executors).
 
-The plan is the default reproduce: 240 runs (3 tasks x 4 algorithms x 20 repeats x 80
+The plan is the default reproduce: 480 runs (6 tasks x 4 algorithms x 20 repeats x 80
 iterations), without the figures and report (they do not depend on the executor). The
 difference in wall time per run between the executors is the scheduling: submitting, shipping
 the RunSpec and the record back, storing it. `--iterations 1` makes the runs' own work

@@ -1,5 +1,6 @@
-"""Wall time of the main job: the full default `pi2kcca reproduce` (3 tasks x 4 algorithms x
-20 repeats x 80 iterations = 240 runs, 19,200 iterations), figures and report included, on all
+"""Wall time of the main job: the full default `pi2kcca reproduce` (6 tasks, the paper's three
+and their task-space twins, x 4 algorithms x 20 repeats x 80 iterations = 480 runs, 38,400
+iterations), figures and report included, on all
 cores (not pinned: the runs are spread over worker processes). Target: under 30 s on the
 project's 2-core development machine.
 

@@ -725,8 +725,9 @@ def build_parser() -> argparse.ArgumentParser:
     reproduce = commands.add_parser(
         "reproduce", help="the paper's evaluation: every task x algorithm x repeat, with "
         "report.md, CSV files and figures",
-        description="Runs the paper's evaluation (Section 5): by default the three preset "
-        "tasks x the four algorithms x 20 repeats x 80 iterations, spread over worker "
+        description="Runs the paper's evaluation (Section 5): by default every preset (the "
+        "paper's three tasks and their task-space twins) x the four algorithms x 20 repeats x "
+        "80 iterations, spread over worker "
         "processes, and writes results.json, report.md (Tables 2-5 beside the paper's values), "
         "CSV summaries, figures and the learned policies to the output folder. Each finished "
         "run is stored at once under OUTPUT/runs/: after Ctrl-C, --resume continues.")
