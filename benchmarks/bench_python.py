@@ -64,6 +64,21 @@ def main():
         step = pi2kcca.Optimizer(dmp, cost, algorithm=algorithm, exploration=300.0)
         report(f"Python Optimizer.step {algorithm}", measure(step.step, 50))
 
+    # Success tracking and the mean's cost, once per iteration of every run (experiment.py):
+    # against the step above, what following a run in millimetres costs.
+    task = pi2kcca.load_task("scara-two-via-task")
+    optimizer = pi2kcca.Optimizer(task.dmp, task.cost, exploration=task.exploration)
+    mean = optimizer.mean
+    tracker = pi2kcca.SuccessTracker(task, optimizer.n_rollouts)
+    counter = iter(range(10**9))
+    report("Python SuccessTracker.observe (scara-two-via-task)",
+           measure(lambda: tracker.observe(next(counter), mean), 50))
+    report("Python Optimizer.evaluate_mean (scara-two-via-task)",
+           measure(optimizer.evaluate_mean, 50))
+    # What both cost before they kept their buffers: a roll-out workspace made per call.
+    report("Python Task.tip_errors(weights) (a DmpRollout made per call)",
+           measure(lambda: task.tip_errors(mean), 50))
+
 
 if __name__ == "__main__":
     main()

@@ -13,6 +13,11 @@ preset then takes its best exploration at that weight.
 
 Run: .venv/bin/python scripts/task_space_weights.py [--tasks ...] [--workers N]
 (about a minute per task on 2 cores). Prints one table per task and the chosen pair.
+
+`--checks` prints instead the other figures docs/tasks.md gives (a few seconds): the
+demonstration's cost parts on each task-space preset; on the Sawyer's, the limit violations of
+PI^2 and PI^2-CMA runs (tuning seeds, 80 iterations) at limit-penalty weights 0 to 1e14 and at
+two explorations; and PI^2-CMA's via error after 300 iterations at the preset's settings.
 """
 
 from __future__ import annotations
@@ -52,12 +57,64 @@ def one(job):
     return record["success"]["at_end"], relative
 
 
+def with_limits(name: str, weight: float, exploration: float) -> experiment.TaskSource:
+    """The preset with both limit-penalty weights and its exploration replaced."""
+    text = pi2kcca.preset_toml(name)
+    for key in ("joint_limits", "velocity_limits"):
+        text, n = re.subn(rf"(?m)^{key} = \S+", f"{key} = {weight:g}", text)
+        assert n == 1, key
+    text, n = re.subn(r"(?m)^exploration = \S+", f"exploration = {exploration:g}", text)
+    assert n == 1
+    return experiment.TaskSource(name, text, ".", name)
+
+
+def checks() -> None:
+    for name in [n for n in pi2kcca.task_names() if n.endswith("-task")]:
+        task = pi2kcca.load_task(name)
+        parts = task.cost.breakdown(task.dmp.rollout(task.grid))
+        print(f"{name}: the demonstration's cost parts: " +
+              ", ".join(f"{k} {v:.3g}" for k, v in parts.items()))
+    name = "sawyer-one-via-task"
+    seeds = [experiment.derive_seed(BASE_SEED, name, "pi2_cma", r) for r in range(SEEDS)]
+    print(f"\n{name}: limit violations (position + velocity stretches) per run, and the via "
+          f"error (mm), of {SEEDS} tuning seeds after 80 iterations")
+    for exploration in (30000.0, pi2kcca.load_task(name).exploration):
+        for weight in (0.0, 1e10, 1e12, 1e14):
+            task = experiment.task_of(with_limits(name, weight, exploration))
+            for algorithm in ("pi2", "pi2_cma"):
+                violations, via = [], []
+                for seed in seeds:
+                    o = pi2kcca.Optimizer(task.dmp, task.cost, algorithm=algorithm, seed=seed,
+                                          exploration=exploration)
+                    o.run(80)
+                    report = task.evaluate(task.dmp.rollout(task.grid, o.mean))
+                    violations.append(len(report.joint_limit_violations)
+                                      + len(report.velocity_limit_violations))
+                    via.append(round(max(report.via_errors_mm), 1))
+                print(f"  exploration {exploration:g}, limit weight {weight:g}, {algorithm}: "
+                      f"violations {violations}, via error {via}")
+    task = pi2kcca.load_task(name)
+    via = []
+    for seed in seeds:
+        o = pi2kcca.Optimizer(task.dmp, task.cost, algorithm="pi2_cma", seed=seed,
+                              exploration=task.exploration)
+        o.run(300)
+        via.append(max(task.tip_errors(o.mean).via_mm))
+    print(f"\n{name}: PI^2-CMA via error after 300 iterations at the preset's settings: "
+          f"{', '.join(f'{v:.1f}' for v in via)} mm (median {np.median(via):.1f})")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tasks", nargs="+",
                         default=[n for n in pi2kcca.task_names() if n.endswith("-task")])
     parser.add_argument("--workers", type=int, default=os.cpu_count())
+    parser.add_argument("--checks", action="store_true",
+                        help="print the other figures of docs/tasks.md instead (see above)")
     args = parser.parse_args()
+    if args.checks:
+        checks()
+        return
     by_weight = {w: [0, 0.0] for w in WEIGHTS}
     best_exploration = {}
     for name in args.tasks:

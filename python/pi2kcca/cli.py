@@ -531,7 +531,7 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     out.event("start", task=source.name, algorithm=args.algorithm, iterations=iterations,
               seed=args.seed, exploration=exploration, output=str(output),
               cost_space=task.cost_space,
-              tolerances={"via_mm": task.tolerances.via_mm, "end_mm": task.tolerances.end_mm})
+              tolerances=experiment.tolerances_of(task))
     j0 = None
 
     def on_iteration(p: int, optimizer) -> None:

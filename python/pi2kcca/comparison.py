@@ -130,13 +130,13 @@ def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print
         for a in algorithms:
             finals, declines, at_end, rollouts, via, end = zip(
                 *[next(results) for _ in range(reps)])
-            median_rollouts = float(np.median([np.inf if n is None else n for n in rollouts]))
             out["evaluation"][(source.name, a)] = {
                 "exploration": chosen[a], "final": _quartiles(finals), "best": min(finals),
                 "decline": _quartiles(declines), "mean_decline": float(np.mean(declines)),
                 "successes": sum(at_end), "repeats": reps,
                 "reached": sum(n is not None for n in rollouts),
-                "median_rollouts": median_rollouts, "median_via_mm": float(np.median(via)),
+                "median_rollouts": experiment.median_rollouts_to_success(rollouts),
+                "median_via_mm": float(np.median(via)),
                 "median_end_mm": float(np.median(end))}
         # 4: ablations of the outer loop.
         kcca = [a for a in algorithms if "kcca" in a and ablations]
@@ -213,8 +213,7 @@ def render(sources, algorithms, out, seconds, command):
         for a in algorithms:
             e = out["evaluation"][(name, a)]
             n = e["median_rollouts"]
-            rollouts = (f"{n:g}" if np.isfinite(n)
-                        else f"not reached ({e['reached']}/{e['repeats']})")
+            rollouts = f"{n:g}" if n is not None else f"not reached ({e['reached']}/{e['repeats']})"
             lines.append(f"| {label[a]} | {e['successes']}/{e['repeats']} | {rollouts} | "
                          f"{e['median_via_mm']:.2f} | {e['median_end_mm']:.2f} |")
         lines += ["",

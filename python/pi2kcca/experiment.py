@@ -481,15 +481,26 @@ def execute_run(spec: RunSpec,
     return to_jsonable(record)
 
 
+def tolerances_of(task) -> dict[str, float]:
+    """A task's success tolerances as plain values (run records, results.json, events)."""
+    t = task.tolerances
+    return {"via_mm": t.via_mm, "end_mm": t.end_mm, "orientation_deg": t.orientation_deg}
+
+
+def median_rollouts_to_success(rollouts: Sequence[int | None]) -> float | None:
+    """The median of the runs' roll-outs to success, a run that never succeeded (None) counting
+    as infinitely many; None when fewer than half of the runs succeeded."""
+    median = float(np.median([math.inf if n is None else n for n in rollouts]))
+    return None if math.isinf(median) else median
+
+
 def success_record(tracker: "pi2kcca.SuccessTracker", task) -> dict[str, Any]:
     """The ``success`` part of a run record, from the run's SuccessTracker: the task's
     tolerances, the first iteration and roll-outs (K per iteration; the noise-free evaluations
     of the mean are not counted) at which the noise-free mean met them, whether the final mean
     does, and the tool's errors after every iteration (docs/tasks.md, "Success")."""
-    t = task.tolerances
     return {
-        "tolerances": {"via_mm": t.via_mm, "end_mm": t.end_mm,
-                       "orientation_deg": t.orientation_deg},
+        "tolerances": tolerances_of(task),
         "first_iteration": tracker.first_iteration,
         "rollouts_to_success": tracker.rollouts_to_success,
         "at_end": bool(tracker.at_end),
@@ -899,11 +910,7 @@ def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
     q1, median, q3 = _quartiles(finals)
     via = [max(r["via_errors_mm"]) if r["via_errors_mm"] else 0.0 for r in runs]
     ends = [r["end_error_mm"] for r in runs]
-    # Roll-outs to success: a run that never met the tolerances counts as infinitely many, so
-    # the median is that of all the runs (None when fewer than half succeeded).
     to_success = [r["success"]["rollouts_to_success"] for r in runs]
-    reached = [n for n in to_success if n is not None]
-    median_rollouts = float(np.median([math.inf if n is None else n for n in to_success]))
     return {
         "repeats": len(runs),
         "best": finals[best], "best_repeat": runs[best]["repeat"],
@@ -917,8 +924,8 @@ def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "median_end_error_mm": float(np.median(ends)),
         "success_rate": sum(bool(r["success"]["at_end"]) for r in runs) / len(runs),
         "successes_at_end": sum(bool(r["success"]["at_end"]) for r in runs),
-        "successes_reached": len(reached),
-        "median_rollouts_to_success": None if math.isinf(median_rollouts) else median_rollouts,
+        "successes_reached": sum(n is not None for n in to_success),
+        "median_rollouts_to_success": median_rollouts_to_success(to_success),
         "tolerances": runs[0]["success"]["tolerances"],
     }
 
@@ -974,8 +981,7 @@ def describe_task(source: TaskSource, figure_iteration: int) -> dict[str, Any]:
                        for v in task.via_points],
         "exploration_default": task.exploration, "figure_iteration": figure_iteration,
         "cost_space": task.cost_space,
-        "tolerances": {"via_mm": task.tolerances.via_mm, "end_mm": task.tolerances.end_mm,
-                       "orientation_deg": task.tolerances.orientation_deg},
+        "tolerances": tolerances_of(task),
     })
 
 

@@ -321,9 +321,12 @@ def _space(info: dict[str, Any]) -> str:
     return "Eq. (17) in joint space (the paper's)"
 
 
-def rollouts_text(st: dict[str, Any]) -> str:
+def rollouts_text(st: dict[str, Any], short: bool = False) -> str:
+    """The median roll-outs to success of a summary, or why there is none ("-" if short)."""
     n = st["median_rollouts_to_success"]
-    return f"{n:g}" if n is not None else f"not reached ({st['successes_reached']}/{st['repeats']})"
+    if n is not None:
+        return f"{n:g}"
+    return "-" if short else f"not reached ({st['successes_reached']}/{st['repeats']})"
 
 
 def success_sentence(results: dict[str, Any], name: str) -> str:
@@ -456,11 +459,6 @@ def write_all(results: dict[str, Any], output: str | os.PathLike, command: str |
     return out
 
 
-def _rollouts_short(st: dict[str, Any]) -> str:
-    n = st["median_rollouts_to_success"]
-    return f"{n:g}" if n is not None else "-"
-
-
 def console_summary(results: dict[str, Any]) -> str:
     """The best final cost per task and algorithm beside the paper's, for a terminal."""
     lines = []
@@ -476,7 +474,7 @@ def console_summary(results: dict[str, Any]) -> str:
                 f"{percent(st['average_decline_rate']):>10}"
                 f"{percent(paper['average_decline_rate']) if paper else '-':>8}"
                 f"{str(st['successes_at_end']) + '/' + str(st['repeats']):>9}"
-                f"{_rollouts_short(st):>11}")
+                f"{rollouts_text(st, short=True):>11}")
         verdict = s["ordering_reproduced_best"]
         if verdict is not None:
             caveat = unlike_paper(results, name)

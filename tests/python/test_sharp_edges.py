@@ -3,6 +3,7 @@ memory are refused before anything is allocated, limits are checked and stated a
 that would be ignored are refused, and the command line's texts say what they mean."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -50,10 +51,15 @@ def test_huge_optimisers_are_refused_before_allocating(task):
 
 
 def test_the_workspace_limit_is_at_most_16_gib():
-    # (The check itself runs in C++; a DmpRollout just under the limit is accepted above.)
-    with pytest.raises(ValueError, match="16 GiB, or half of this machine's memory"):
+    # (The check itself runs in C++; a DmpRollout well under the limit is accepted above.)
+    with pytest.raises(ValueError, match="16 GiB, or half of this machine's memory") as error:
         pi2kcca.Optimizer(pi2kcca.load_task("sawyer-one-via").dmp,
                           pi2kcca.load_task("sawyer-one-via").cost, n_rollouts=2**30)
+    # The limit the message states: 16 GiB = 17.2 GB at most, and half the memory at most.
+    limit_gb = float(str(error.value).split("allocates at most ")[1].split(" GB")[0])
+    pages = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    assert limit_gb <= 16 * 2**30 / 1e9 * 1.001
+    assert limit_gb <= pages / 2 / 1e9 * 1.001
 
 
 @pytest.mark.parametrize("args", [["run", "scara-two-via"], ["reproduce"]])

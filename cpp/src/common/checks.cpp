@@ -2,6 +2,8 @@
 
 #include <unistd.h>
 
+#include <Eigen/LU>
+
 #include <algorithm>
 #include <cstdio>
 
@@ -25,6 +27,12 @@ PI2KCCA_HOT_LOOP bool all_finite(const double* data, std::ptrdiff_t n) {
   for (; i < n; ++i) rest += data[i] * 0.0;
   const simd::Vec4 sum = (s0 + s1) + (s2 + s3);
   return sum[0] + sum[1] + sum[2] + sum[3] + rest == 0.0;
+}
+
+void require_rotation(const Eigen::Matrix3d& r, const std::string& name) {
+  require_finite(r, name);
+  require((r.transpose() * r - Eigen::Matrix3d::Identity()).norm() < 1e-6 && r.determinant() > 0,
+          name, " must be a rotation matrix (orthonormal, determinant +1)");
 }
 
 double max_workspace_bytes() {

@@ -24,10 +24,9 @@ TimeGrid::TimeGrid(double duration, double dt) : duration_(duration), dt_(dt) {
   require(std::abs(steps - whole) <= kGridTolerance * std::max(1.0, steps),
           "duration (", duration, " s) must be a whole number of time steps dt = ", dt,
           " s; it is ", steps, " steps");
-  // Stated like the task files' limit (task_config.hpp, kMaxTaskSteps): whole numbers.
   if (!(whole < 1e8)) {
-    // Whole numbers, as the task files' limit states its own (kMaxTaskSteps): to_chars writes
-    // 1e8 as "1e+08".
+    // In whole numbers, as the task files state their own limit (kMaxTaskSteps); the message
+    // formatting would write 1e8 as "1e+08".
     char steps_text[40];
     std::snprintf(steps_text, sizeof steps_text, "%.0f", whole);
     fail("duration / dt = ", steps_text,

@@ -1,7 +1,5 @@
 #include "pi2kcca/cost/task_space_cost.hpp"
 
-#include <Eigen/LU>
-
 #include <algorithm>
 #include <cmath>
 #include <mutex>
@@ -43,12 +41,7 @@ TaskSpaceCost::TaskSpaceCost(const KinematicChain& chain, const TimeGrid& grid,
   for (size_t v = 0; v < via_points.size(); ++v) {
     const std::string what = "via point " + std::to_string(v + 1);
     require_finite(via_points[v].position, what + " position");
-    if (const auto& r = via_points[v].rotation) {
-      require_finite(*r, what + " rotation");
-      require((r->transpose() * *r - Eigen::Matrix3d::Identity()).norm() < 1e-6 &&
-                  r->determinant() > 0,
-              what, " rotation must be a rotation matrix (orthonormal, determinant +1)");
-    }
+    if (via_points[v].rotation) require_rotation(*via_points[v].rotation, what + " rotation");
     via_steps_.push_back(grid.index_of(via_points[v].time, (what + " time").c_str()));
   }
 }
@@ -89,13 +82,17 @@ void TaskSpaceCost::evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd,
       solver.tip_pose(&y(m, column0), p, via.rotation ? &rotation : nullptr);
       double c = weights_.via * (p - via.position).squaredNorm();
       // 3 - tr(R_v^T R) = 2 (1 - cos angle): the orientation error, ~ angle^2 when small.
-      if (via.rotation) c += weights_.orientation * (3.0 - (via.rotation->cwiseProduct(rotation)).sum());
+      if (via.rotation)
+        c += weights_.orientation * (3.0 - via.rotation->cwiseProduct(rotation).sum());
       row[m] += c;
       if (parts) parts->via += c;
     }
     solver.tip_pose(&y(steps - 1, column0), p);
     double velocity = 0.0;
-    for (int d = 0; d < dofs; ++d) velocity += yd(steps - 1, column0 + d) * yd(steps - 1, column0 + d);
+    for (int d = 0; d < dofs; ++d) {
+      const double v = yd(steps - 1, column0 + d);
+      velocity += v * v;
+    }
     const double end =
         weights_.end * (p - end_position_).squaredNorm() + weights_.end_velocity * velocity;
     row[steps - 1] += end;

@@ -95,8 +95,8 @@ void ViaPointCost::evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd,
                                  double* costs, Eigen::Index stride, CostBreakdown* parts) const {
   const int steps = n_steps(), dofs = n_dofs(), columns = static_cast<int>(ydd.cols());
   const double w_acc = 0.5 * weights_.acceleration, w_f = 0.5 * weights_.forcing;
-  detail::immediate_costs(steps, rollouts, dofs, columns, ydd.data(), af.data(), w_acc, w_f, costs,
-                          stride);
+  detail::immediate_costs(steps, rollouts, dofs, columns, ydd.data(), af.data(), w_acc, w_f,
+                          costs, stride);
   if (parts)
     detail::add_immediate_parts(steps, dofs, columns, ydd.data(), af.data(), w_acc, w_f, *parts);
   for (int k = 0; k < rollouts; ++k) {

@@ -69,7 +69,8 @@ bool is_kcca(Algorithm a) { return a == Algorithm::kPi2Kcca || a == Algorithm::k
 }  // namespace
 
 Optimizer::Optimizer(const Dmp& dmp, const Cost& cost, const OptimizerConfig& config)
-    : config_(validated(config, dmp.n_dofs(), dmp.n_basis(), cost.n_steps(), true)), time_varying_(config.time_varying_noise),
+    : config_(validated(config, dmp.n_dofs(), dmp.n_basis(), cost.n_steps(), true)),
+      time_varying_(config.time_varying_noise),
       update_(dmp.basis_matrix(cost.grid()), dmp.n_dofs(), config_.n_rollouts, config_.n_elites,
               config_.softmax, config_.control_cost),
       covariance_update_(dmp.n_basis(), cost.n_steps()), random_(config.seed) {
@@ -87,7 +88,8 @@ Optimizer::Optimizer(const Dmp& dmp, const Cost& cost, const OptimizerConfig& co
 Optimizer::Optimizer(const Eigen::MatrixXd& initial_weights, const RowMatrixXd& basis,
                      const OptimizerConfig& config)
     : config_(validated(config, static_cast<int>(initial_weights.rows()),
-                        static_cast<int>(basis.cols()), static_cast<int>(basis.rows()), false)), time_varying_(config.time_varying_noise),
+                        static_cast<int>(basis.cols()), static_cast<int>(basis.rows()), false)),
+      time_varying_(config.time_varying_noise),
       update_(basis, static_cast<int>(initial_weights.rows()), config_.n_rollouts,
               config_.n_elites, config_.softmax, config_.control_cost),
       covariance_update_(static_cast<int>(basis.cols()), static_cast<int>(basis.rows())),

@@ -49,11 +49,7 @@ void check_options(const IkOptions& o) {
 
 void check_target(const IkTarget& target) {
   require_finite(target.position, "target position");
-  if (!target.rotation) return;
-  const Eigen::Matrix3d& r = *target.rotation;
-  require_finite(r, "target rotation");
-  require((r.transpose() * r - Eigen::Matrix3d::Identity()).norm() < 1e-6 && r.determinant() > 0,
-          "target rotation must be a rotation matrix (orthonormal, determinant +1)");
+  if (target.rotation) require_rotation(*target.rotation, "target rotation");
 }
 
 // Puts each revolute angle, by whole turns, inside its limits and as near the reference as it

@@ -185,7 +185,7 @@ Task::Parts Task::build(const TaskConfig& config) {
   Dmp dmp(start_q, end_q, fitted.tau(), fitted.alpha_y(), fitted.beta_y(), fitted.alpha_x(),
           fitted.centres(), fitted.widths(), fitted.weights());
 
-  std::shared_ptr<const Cost> cost = in_context(source, "[cost]", [&]() -> std::shared_ptr<const Cost> {
+  const auto make_cost = [&]() -> std::shared_ptr<const Cost> {
     if (config.cost_space == CostSpace::kJoint)
       return std::make_shared<ViaPointCost>(grid, end_q, joint_via, config.weights);
     std::vector<TaskSpaceViaPoint> tool_via;
@@ -193,7 +193,8 @@ Task::Parts Task::build(const TaskConfig& config) {
       tool_via.push_back({point.time, point.target_position, point.rotation});
     return std::make_shared<TaskSpaceCost>(chain, grid, end_position, tool_via,
                                            config.task_weights);
-  });
+  };
+  std::shared_ptr<const Cost> cost = in_context(source, "[cost]", make_cost);
   require(config.iterations >= 1 && config.repeats >= 1 && config.exploration > 0.0, source,
           ": [learning] needs iterations >= 1, repeats >= 1 and exploration > 0");
 

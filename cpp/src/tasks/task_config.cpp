@@ -5,6 +5,8 @@
 
 #include <toml++/toml.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -231,13 +233,10 @@ const std::vector<std::string> kPointKeys = {"q", "position", "position_cm", "po
 
 // Roll, pitch and yaw (rad) about the fixed x, y and z axes, as URDF's rpy: R = Rz Ry Rx.
 Eigen::Matrix3d rotation_from_rpy(const Eigen::Vector3d& rpy) {
-  const double cr = std::cos(rpy[0]), sr = std::sin(rpy[0]), cp = std::cos(rpy[1]),
-               sp = std::sin(rpy[1]), cy = std::cos(rpy[2]), sy = std::sin(rpy[2]);
-  Eigen::Matrix3d r;
-  r << cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,  //
-      sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,   //
-      -sp, cp * sr, cp * cr;
-  return r;
+  return (Eigen::AngleAxisd(rpy[2], Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(rpy[1], Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(rpy[0], Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
 }
 
 }  // namespace

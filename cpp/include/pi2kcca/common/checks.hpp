@@ -90,6 +90,10 @@ std::string format_vector(const Eigen::DenseBase<Derived>& v) {
   return out.str();
 }
 
+/// Throws std::invalid_argument unless `r` is a finite rotation matrix (orthonormal to 1e-6,
+/// determinant +1): "<name> must be a rotation matrix (orthonormal, determinant +1)".
+void require_rotation(const Eigen::Matrix3d& r, const std::string& name);
+
 /// The most memory one object of pi2kcca allocates for its buffers (a DmpRollout, an Optimizer):
 /// 16 GiB, or half of this machine's physical memory if that is less. Sizes beyond it are a
 /// mistake (a batch of a billion roll-outs), refused before anything is allocated.
