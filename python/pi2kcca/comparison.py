@@ -64,7 +64,8 @@ def _final(spec):
 
 
 def _run_all(specs, workers):
-    with concurrent.futures.ProcessPoolExecutor(workers) as pool:
+    with concurrent.futures.ProcessPoolExecutor(workers,
+                                                mp_context=experiment.pool_context()) as pool:
         return list(pool.map(_final, specs, chunksize=4))
 
 

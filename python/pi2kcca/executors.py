@@ -21,6 +21,7 @@ import collections
 import concurrent.futures
 import logging
 import os
+import signal
 import traceback
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
@@ -90,6 +91,26 @@ def _claim(path: str) -> bool:
 Outcome = tuple[int, str, Any]
 
 
+def _exit_statuses(pool) -> str:
+    """The exit statuses of a broken pool's workers, e.g. "SIGABRT, SIGTERM" (the pool stops
+    the surviving workers with SIGTERM). Reads the pool's private process table, which every
+    CPython since 3.8 has; "unknown" without it. The pool reports the death when the worker's
+    pipe closes, a moment before its exit status can be read: hence the join."""
+    processes = getattr(pool, "_processes", None) or {}
+    statuses = []
+    for process in list(processes.values()):
+        process.join(timeout=2.0)
+        code = process.exitcode
+        if code is not None and code < 0:
+            try:
+                statuses.append(signal.Signals(-code).name)
+            except ValueError:
+                statuses.append(f"signal {-code}")
+        elif code is not None:
+            statuses.append(f"exit code {code}")
+    return ", ".join(sorted(statuses)) or "unknown"
+
+
 class LocalExecutor:
     """Worker processes on this machine (default: one per core)."""
 
@@ -98,7 +119,9 @@ class LocalExecutor:
     def __init__(self, workers: int | None = None):
         self.workers = max(1, workers or os.cpu_count() or 1)
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
-        self._futures: dict[concurrent.futures.Future, int] = {}
+        # Each future with its run's index and the pool it went to (for a dead worker's
+        # status: a retry may already be on a new pool when the old one's futures come back).
+        self._futures: dict[concurrent.futures.Future, tuple[int, Any]] = {}
         self._inline: collections.deque = collections.deque()
 
     def describe(self) -> str:
@@ -111,9 +134,9 @@ class LocalExecutor:
         if self._pool is None:
             # A pool broken by a dead worker cannot take work again; a new one replaces it.
             self._pool = concurrent.futures.ProcessPoolExecutor(
-                max_workers=self.workers, initializer=experiment.init_worker,
-                initargs=(os.getpid(),))
-        self._futures[self._pool.submit(attempt, execute, spec)] = index
+                max_workers=self.workers, mp_context=experiment.pool_context(),
+                initializer=experiment.init_worker, initargs=(os.getpid(),))
+        self._futures[self._pool.submit(attempt, execute, spec)] = index, self._pool
 
     def busy(self) -> bool:
         return bool(self._inline or self._futures)
@@ -127,14 +150,19 @@ class LocalExecutor:
         return [self._outcome(f) for f in done]
 
     def _outcome(self, future: concurrent.futures.Future) -> Outcome:
-        index = self._futures.pop(future)
+        index, pool = self._futures.pop(future)
         try:
             return (index, *future.result())
-        except concurrent.futures.process.BrokenProcessPool:
+        except concurrent.futures.process.BrokenProcessPool as error:
             # Python's pool cannot tell which run killed the worker: every run in flight
-            # fails this attempt, and the pool is rebuilt for the retries.
-            self._pool = None
-            return index, "error", ("worker process died (BrokenProcessPool)", "")
+            # fails this attempt, and the pool is rebuilt for the retries. The workers' exit
+            # statuses say how (a signal, the out-of-memory killer's SIGKILL, an exit code).
+            if self._pool is pool:
+                self._pool = None
+            statuses = _exit_statuses(pool)
+            cause = f"; {str(error.__cause__).strip()}" if error.__cause__ else ""
+            return index, "error", (f"worker process died (BrokenProcessPool; worker exit "
+                                    f"statuses: {statuses}){cause}", "")
         except Exception as error:  # noqa: BLE001 - e.g. a record that cannot be pickled
             return index, "error", (f"{type(error).__name__}: {error}", "")
 

@@ -509,6 +509,20 @@ def success_record(tracker: "pi2kcca.SuccessTracker", task) -> dict[str, Any]:
     }
 
 
+def pool_context():
+    """The multiprocessing context of every worker pool (runs, figures, comparisons): the
+    platform's default (fork on Linux, which needs no ``if __name__ == "__main__"`` guard in a
+    user's script), except in a process that has loaded gRPC, as Ray does even after
+    ``ray.shutdown()``. A fork of such a process can abort in gRPC's fork handlers, at random
+    (grpc/grpc doc/fork_support.md; seen here as a worker dying right after a Ray test), so its
+    workers come from a fork server instead: a fresh process that never loaded gRPC."""
+    import multiprocessing
+
+    if sys.platform.startswith("linux") and any(m in sys.modules for m in ("ray", "grpc")):
+        return multiprocessing.get_context("forkserver")
+    return None
+
+
 def init_worker(parent: int | None = None) -> None:
     """The initializer of every worker process (runs and figures); ``parent`` is the pid of
     the process that starts the pool.

@@ -129,6 +129,7 @@ def write_figures(results: dict[str, Any], output: str | os.PathLike,
     if workers == 1:
         return [_draw(job) for job in jobs]
     with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
+                                                mp_context=experiment.pool_context(),
                                                 initializer=experiment.init_worker,
                                                 initargs=(os.getpid(),)) as pool:
         return list(pool.map(_draw, jobs))

@@ -70,6 +70,21 @@ def _executor(name):
     return executors.make_executor(name, workers=2)
 
 
+def test_a_process_that_loaded_grpc_starts_its_workers_from_a_fork_server(
+        reference, tmp_path, monkeypatch):
+    # A fork of a process with gRPC loaded (Ray loads it) can abort at random: such a process
+    # takes its workers from a fork server, and they compute the same runs.
+    for module in ("ray", "grpc"):
+        monkeypatch.delitem(sys.modules, module, raising=False)
+    assert experiment.pool_context() is None
+    monkeypatch.setitem(sys.modules, "grpc", type(sys)("grpc"))
+    assert experiment.pool_context().get_start_method() == "forkserver"
+    results = experiment.run_experiment(experiment.make_plan(**PLAN), tmp_path,
+                                        executor=executors.LocalExecutor(2))
+    assert results == reference[1]
+    assert stored_runs(tmp_path) == stored_runs(reference[0])
+
+
 @pytest.mark.parametrize("name", ["local", "ray"])
 def test_a_raising_run_is_recorded_as_failed_and_the_others_finish(name, reference, tmp_path,
                                                                    request):
@@ -123,6 +138,10 @@ def test_a_dead_worker_is_retried(name, reference, tmp_path, request):
     # run in flight beside it: Python's pool cannot tell them apart); the retries succeeded.
     assert KEYS[0] in [f["key"] for f in attempts]
     assert not any(f["final"] for f in attempts)
+    if name == "local":
+        # The record says how the worker died: FailOn(crash=True) exits with status 3.
+        (crashed,) = [f for f in attempts if f["key"] == KEYS[0]]
+        assert "worker process died" in crashed["error"] and "exit code 3" in crashed["error"]
     assert results == reference[1]
     assert not list((tmp_path / "out").rglob("*.failed.json"))
 
