@@ -469,3 +469,39 @@ TEST(KccaOuterLoop, CollapsedExplorationFallsBackInsteadOfFailing) {
     EXPECT_TRUE(o.mean().allFinite());
   }
 }
+
+// More components than a fit's samples can support would make every fit fail and the run
+// explore independently throughout, with only a note per iteration: refused up front, naming
+// the most each sample source allows. N = 201 steps, K_e = 10 elites.
+TEST(KccaOuterLoop, ComponentsBeyondTheSampleSetsAreRefused) {
+  const pi2kcca::TimeGrid grid(2.0, 0.01);
+  Eigen::VectorXd start = Eigen::VectorXd::Zero(2), goal(2);
+  goal << 1.0, 0.5;
+  const pi2kcca::Dmp dmp = pi2kcca::fit_dmp(pi2kcca::minimum_jerk(start, goal, grid));
+  const pi2kcca::ViaPointCost cost(grid, goal, {});
+  ASSERT_EQ(cost.n_steps(), 201);
+  struct Case { pi2kcca::KccaSamples samples; int most; const char* source; };
+  // time_indexed: steps 0, 25, ..., 200 (9 rows); elites: 10; buffer: 5 iterations x 10.
+  for (const Case& c : {Case{pi2kcca::KccaSamples::kTimeIndexed, 9, "every 25th of 201 steps"},
+                        Case{pi2kcca::KccaSamples::kElites, 10, "10 elites"},
+                        Case{pi2kcca::KccaSamples::kBuffer, 50, "5 iterations x 10 elites"}}) {
+    pi2kcca::OptimizerConfig config;
+    config.algorithm = pi2kcca::Algorithm::kPi2Kcca;
+    config.kcca.samples = c.samples;
+    config.kcca.kcca.n_components = c.most - 1;  // the largest that can be fitted
+    pi2kcca::Optimizer fits(dmp, cost, config);
+    for (int i = 0; i < 5; ++i) fits.step();
+    config.kcca.kcca.n_components = c.most;
+    try {
+      pi2kcca::Optimizer refused(dmp, cost, config);
+      ADD_FAILURE() << c.source << ": kcca_components = " << c.most << " was accepted";
+    } catch (const std::invalid_argument& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("kcca_components = " + std::to_string(c.most)), std::string::npos)
+          << what;
+      EXPECT_NE(what.find(c.source), std::string::npos) << what;
+      EXPECT_NE(what.find("use at most " + std::to_string(c.most - 1)), std::string::npos)
+          << what;
+    }
+  }
+}

@@ -112,6 +112,20 @@ def test_a_figure_iteration_beyond_the_run_is_refused(tmp_path):
         one_line_error(out))
 
 
+def test_kcca_components_beyond_the_samples_are_refused(task, tmp_path):
+    # Before: accepted, and every KCCA fit then failed (the run explored independently).
+    out = cli("run", "scara-two-via", "--algorithm", "pi2_cma_kcca", "--kcca-components",
+              "100000", "--iterations", "1", "--output", str(tmp_path))
+    assert ("kcca_components = 100000 needs at least 100001 samples per KCCA fit, but the "
+            "outer loop fits on at most 21: every 25th of 501 steps") in one_line_error(out)
+    with pytest.raises(ValueError, match="kcca_samples = 'elites'.*use at most 9"):
+        pi2kcca.Optimizer(task.dmp, task.cost, algorithm="pi2_kcca", kcca_samples="elites",
+                          kcca_components=10)
+    optimizer = pi2kcca.Optimizer(task.dmp, task.cost, algorithm="pi2_kcca",
+                                  kcca_samples="elites", kcca_components=9)
+    optimizer.run(3)
+
+
 def test_fit_refuses_flags_it_would_ignore(tmp_path):
     csv = tmp_path / "demo.csv"
     times = np.arange(0, 1.01, 0.01)

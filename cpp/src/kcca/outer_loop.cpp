@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
 
 namespace pi2kcca {
 
@@ -30,7 +31,7 @@ std::string to_string(KccaSamples samples) {
   return "?";
 }
 
-KccaOuterLoop::KccaOuterLoop(int n_dofs, int n_basis, int n_elites,
+KccaOuterLoop::KccaOuterLoop(int n_dofs, int n_basis, int n_elites, int n_steps,
                              const OuterLoopSettings& settings)
     : n_dofs_(n_dofs), n_basis_(n_basis), settings_(settings),
       previous_cost_(std::numeric_limits<double>::quiet_NaN()) {
@@ -43,6 +44,24 @@ KccaOuterLoop::KccaOuterLoop(int n_dofs, int n_basis, int n_elites,
           settings.buffer_iterations);
   require(settings.time_stride >= 1, "kcca_time_stride must be >= 1, got ",
           settings.time_stride);
+  // The most samples a fit will see (record() builds these sets). A centred kernel matrix of
+  // n samples has rank at most n - 1, so more components than that can never be fitted.
+  const int time_rows = (n_steps + settings.time_stride - 1) / settings.time_stride;
+  const int most = settings.samples == KccaSamples::kTimeIndexed ? time_rows
+                   : settings.samples == KccaSamples::kElites   ? n_elites
+                                                                : settings.buffer_iterations * n_elites;
+  const std::string source =
+      settings.samples == KccaSamples::kTimeIndexed
+          ? "every " + std::to_string(settings.time_stride) + "th of " + std::to_string(n_steps) +
+                " steps (kcca_samples = 'time_indexed')"
+      : settings.samples == KccaSamples::kElites
+          ? std::to_string(n_elites) + " elites (kcca_samples = 'elites')"
+          : std::to_string(settings.buffer_iterations) + " iterations x " +
+                std::to_string(n_elites) + " elites (kcca_samples = 'buffer')";
+  require(settings.kcca.n_components < most, "kcca_components = ", settings.kcca.n_components,
+          " needs at least ", settings.kcca.n_components + 1, " samples per KCCA fit, but the "
+          "outer loop fits on at most ", most, ": ", source, "; use at most ", most - 1,
+          ", or 0 for all the data support");
   // Validates the kernel and regularisation now rather than at the first fit.
   fits_.assign(n_dofs - 1, Kcca(settings.kcca));
   workspaces_.resize(n_dofs - 1);

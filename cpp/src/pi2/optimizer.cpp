@@ -126,7 +126,7 @@ void Optimizer::initialise(const Eigen::MatrixXd& initial_weights) {
   if (is_kcca(config_.algorithm)) {
     require(!time_varying_, "the KCCA variants explore with noise constant over a roll-out; "
                             "time_varying_noise is not supported with them");
-    outer_.emplace(D, M, config_.n_elites, config_.kcca);
+    outer_.emplace(D, M, config_.n_elites, N, config_.kcca);
   }
   const int columns = (time_varying_ ? N : 1) * K * D;
   noise_ = Eigen::MatrixXd::Zero(M, columns);

@@ -60,7 +60,11 @@ struct OuterLoopRecord {
 
 class KccaOuterLoop {
  public:
-  KccaOuterLoop(int n_dofs, int n_basis, int n_elites, const OuterLoopSettings& settings);
+  /// n_steps: the roll-outs' time steps (the time-indexed samples are every time_stride-th).
+  /// Refuses kcca.n_components beyond what the sample sets can support, which would make every
+  /// fit fail and the run explore independently throughout.
+  KccaOuterLoop(int n_dofs, int n_basis, int n_elites, int n_steps,
+                const OuterLoopSettings& settings);
 
   /// Section 4.2, after the update of iteration p: J^p is the noise-free cost of the mean the
   /// iteration sampled around (mean_before, D x M), samples its roll-outs' weights
