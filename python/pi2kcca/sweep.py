@@ -151,6 +151,11 @@ def _kind(value: Any, kind, key: str, what: str):
 
 def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
     data = _toml_loads(text)
+    if data.get("format") == "pi2kcca.task":
+        # The keys of a task would be "unknown" here; the file's kind is what is wrong.
+        raise SweepError("this is a task file (format = \"pi2kcca.task\"), not a sweep file "
+                         f"(format = \"{SWEEP_FORMAT}\"): run it with `pi2kcca run FILE`, or "
+                         "name it in a sweep file's tasks = [...]")
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
         raise SweepError(f"unknown key '{unknown[0]}'; expected some of "

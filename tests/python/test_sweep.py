@@ -13,6 +13,7 @@ import sys
 import numpy as np
 import pytest
 
+import pi2kcca
 from pi2kcca import comparison, executors, experiment
 from pi2kcca import sweep as sweeps
 
@@ -223,3 +224,9 @@ def test_cli_sweep_errors_are_one_line(tmp_path):
     out = run_cli(str(tmp_path / "missing.toml"))
     assert out.returncode == 2 and out.stderr.count("\n") == 1
     assert "cannot read the sweep file" in out.stderr and "tuning-protocol" in out.stderr
+    # A task file given for a sweep file is named as such, not by its first "unknown key".
+    task = tmp_path / "my-task.toml"
+    task.write_text(pi2kcca.preset_toml("scara-one-via"))
+    out = run_cli(str(task))
+    assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+    assert "my-task.toml: this is a task file" in out.stderr and "pi2kcca run" in out.stderr
