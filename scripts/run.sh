@@ -3,8 +3,13 @@
 # `pi2kcca reproduce` with its defaults (the three preset tasks x the four algorithms x 20
 # repeats x 80 iterations, on all cores). It writes results/report.md (Tables 2-5 beside the
 # paper's values), results/figures/, results/results.json and the CSV summaries. Arguments are
-# passed on to `pi2kcca reproduce`, e.g. `bash scripts/run.sh --resume` after a Ctrl-C.
+# passed on to `pi2kcca reproduce`, e.g. `bash scripts/run.sh --resume` after a Ctrl-C. It also
+# builds the C++ demo binary, build/cpp/cpp/pi2kcca_demo.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
+# The standalone C++ demo, which the README has a user run next (build/cpp/cpp/pi2kcca_demo):
+# only its target, not the tests or the benchmarks.
+cmake -S . -B build/cpp -G Ninja -DCMAKE_BUILD_TYPE=Release > /dev/null
+cmake --build build/cpp --target pi2kcca_demo
 .venv/bin/pi2kcca reproduce "$@"

@@ -36,3 +36,21 @@ if(TARGET pi2kcca_demo)
   set_tests_properties(pi2kcca_demo.unknown_task PROPERTIES
     PASS_REGULAR_EXPRESSION "^pi2kcca_demo: unknown task 'no-such-task'[^\n]*\n$")
 endif()
+
+# Every ```cpp block of README.md and docs/*.md, compiled and run as written (issue 16):
+# tests/cpp/docs_examples.py writes them into one program, regenerated when a page changes.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+file(GLOB docs_pages CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/docs/*.md")
+list(PREPEND docs_pages "${PROJECT_SOURCE_DIR}/README.md")
+add_custom_command(
+  OUTPUT "${CMAKE_CURRENT_BINARY_DIR}/docs_examples.cpp"
+  COMMAND Python3::Interpreter "${CMAKE_CURRENT_SOURCE_DIR}/docs_examples.py"
+          "${CMAKE_CURRENT_BINARY_DIR}/docs_examples.cpp" ${docs_pages}
+  DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/docs_examples.py" ${docs_pages}
+  COMMENT "Extracting the C++ examples of the documentation")
+add_executable(pi2kcca_docs_examples "${CMAKE_CURRENT_BINARY_DIR}/docs_examples.cpp")
+target_link_libraries(pi2kcca_docs_examples PRIVATE pi2kcca::core)
+add_test(NAME docs.cpp_examples COMMAND pi2kcca_docs_examples)
+# One "ok" line per block, in page order: a block that is not run would be missing.
+set_tests_properties(docs.cpp_examples PROPERTIES
+  PASS_REGULAR_EXPRESSION "ok README.md:[0-9]+\nok robots.md:[0-9]+\n.*ok tasks.md:[0-9]+\n$")
