@@ -143,9 +143,13 @@ def atomic_file(path: str | os.PathLike, binary: bool = False):
                        **({} if binary else {"encoding": "utf-8", "newline": ""})) as stream:
             yield stream
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as error:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(error, OSError) and error.filename is None:
+            # A write that fails (a full disk: "[Errno 28] No space left on device") names no
+            # file; the error then names the one that was being written.
+            raise OSError(error.errno, error.strerror, str(path)) from error
         raise
 
 

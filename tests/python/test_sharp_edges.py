@@ -2,6 +2,8 @@
 memory are refused before anything is allocated, limits are checked and stated alike, flags
 that would be ignored are refused, and the command line's texts say what they mean."""
 
+import errno
+import io
 import json
 import os
 import subprocess
@@ -124,6 +126,40 @@ def test_kcca_components_beyond_the_samples_are_refused(task, tmp_path):
     optimizer = pi2kcca.Optimizer(task.dmp, task.cost, algorithm="pi2_kcca",
                                   kcca_samples="elites", kcca_components=9)
     optimizer.run(3)
+
+
+def test_a_csv_with_bytes_that_are_not_utf8_gets_an_error_naming_the_file(tmp_path):
+    # Before: "'utf-8' codec can't decode byte 0x95 in position 31" (pybind11 could not turn
+    # the C++ message, which quotes the cell, into a str), with no file and no line.
+    csv = tmp_path / "recording.csv"
+    csv.write_bytes(b"time,q1\n0.0,1\n0.01,\x95\n")
+    with pytest.raises(ValueError, match=r"recording.csv line 3, column 2.*\\x95"):
+        pi2kcca.load_demonstration_csv(str(csv), 0.01)
+    out = cli("fit", "--csv", str(csv))
+    assert "recording.csv line 3" in one_line_error(out) and "\\x95" in out.stderr
+
+
+def test_a_full_disk_names_the_file_and_leaves_no_temporary_file(tmp_path, monkeypatch):
+    from pi2kcca import experiment
+
+    class FullDisk(io.StringIO):
+        def write(self, text):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    real_fdopen = os.fdopen
+
+    def fdopen(fd, *args, **kwargs):
+        os.close(fd)
+        return FullDisk()
+
+    monkeypatch.setattr(experiment.os, "fdopen", fdopen)
+    target = tmp_path / "runs" / "repeat-000.json"
+    with pytest.raises(OSError) as caught:
+        experiment.write_json_atomic(target, {"a": 1})
+    monkeypatch.setattr(experiment.os, "fdopen", real_fdopen)
+    assert caught.value.errno == errno.ENOSPC and caught.value.filename == str(target)
+    assert str(caught.value) == f"[Errno 28] No space left on device: '{target}'"
+    assert list(tmp_path.rglob("*")) == [target.parent]  # no file, no temporary file
 
 
 def test_fit_refuses_flags_it_would_ignore(tmp_path):
