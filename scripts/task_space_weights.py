@@ -37,14 +37,14 @@ SCALES = (0.1, 0.3, 1.0, 3.0, 10.0, 30.0)
 SEEDS, BASE_SEED = 5, 1000
 
 
-def variant(name: str, weight: float, exploration: float) -> experiment.TaskSource:
-    """The preset with its via and end weights and its exploration replaced."""
+def variant(name: str, keys: tuple[str, ...], weight: float,
+            exploration: float) -> experiment.TaskSource:
+    """The preset with the cost weights ``keys`` set to ``weight`` and its exploration
+    replaced."""
     text = pi2kcca.preset_toml(name)
-    for key in ("via", "end"):
-        text, n = re.subn(rf"(?m)^{key} = \S+", f"{key} = {weight:g}", text)
+    for key, value in [(k, weight) for k in keys] + [("exploration", exploration)]:
+        text, n = re.subn(rf"(?m)^{key} = \S+", f"{key} = {value:g}", text)
         assert n == 1, key
-    text, n = re.subn(r"(?m)^exploration = \S+", f"exploration = {exploration:g}", text)
-    assert n == 1
     return experiment.TaskSource(name, text, ".", name)
 
 
@@ -55,17 +55,6 @@ def one(job):
     t = task.tolerances
     relative = max(max(record["via_errors_mm"]) / t.via_mm, record["end_error_mm"] / t.end_mm)
     return record["success"]["at_end"], relative
-
-
-def with_limits(name: str, weight: float, exploration: float) -> experiment.TaskSource:
-    """The preset with both limit-penalty weights and its exploration replaced."""
-    text = pi2kcca.preset_toml(name)
-    for key in ("joint_limits", "velocity_limits"):
-        text, n = re.subn(rf"(?m)^{key} = \S+", f"{key} = {weight:g}", text)
-        assert n == 1, key
-    text, n = re.subn(r"(?m)^exploration = \S+", f"exploration = {exploration:g}", text)
-    assert n == 1
-    return experiment.TaskSource(name, text, ".", name)
 
 
 def checks() -> None:
@@ -80,7 +69,8 @@ def checks() -> None:
           f"error (mm), of {SEEDS} tuning seeds after 80 iterations")
     for exploration in (30000.0, pi2kcca.load_task(name).exploration):
         for weight in (0.0, 1e10, 1e12, 1e14):
-            task = experiment.task_of(with_limits(name, weight, exploration))
+            task = experiment.task_of(variant(name, ("joint_limits", "velocity_limits"), weight,
+                                                  exploration))
             for algorithm in ("pi2", "pi2_cma"):
                 violations, via = [], []
                 for seed in seeds:
@@ -123,7 +113,8 @@ def main() -> None:
         twin = name.removesuffix("-task")
         default = pi2kcca.load_task(twin if twin in pi2kcca.task_names() else name).exploration
         pairs = [(w, default * s) for w in WEIGHTS for s in SCALES]
-        jobs = [(variant(name, w, e), a, experiment.derive_seed(BASE_SEED, name, a, r))
+        jobs = [(variant(name, ("via", "end"), w, e), a,
+                 experiment.derive_seed(BASE_SEED, name, a, r))
                 for w, e in pairs for a in experiment.ALGORITHMS for r in range(SEEDS)]
         with concurrent.futures.ProcessPoolExecutor(args.workers) as pool:
             results = list(pool.map(one, jobs, chunksize=4))
