@@ -93,13 +93,21 @@ Outcome = tuple[int, str, Any]
 
 def _exit_statuses(pool) -> str:
     """The exit statuses of a broken pool's workers, e.g. "SIGABRT, SIGTERM" (the pool stops
-    the surviving workers with SIGTERM). Reads the pool's private process table, which every
-    CPython since 3.8 has; "unknown" without it. The pool reports the death when the worker's
-    pipe closes, a moment before its exit status can be read: hence the join."""
+    the surviving workers with SIGTERM). Reads the pool's private process table and manager
+    thread, which every CPython since 3.9 has; "unknown" without them.
+
+    The pool fails the futures first and reaps its workers after, in its manager thread. Reaping
+    them from this thread as well would race it: under a fork server both threads read each
+    worker's status pipe, and the loser records exit code 255. So wait for that thread to
+    finish, then only read the statuses it stored."""
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None:
+        manager.join(timeout=5.0)
+        if manager.is_alive():
+            return "unknown"
     processes = getattr(pool, "_processes", None) or {}
     statuses = []
     for process in list(processes.values()):
-        process.join(timeout=2.0)
         code = process.exitcode
         if code is not None and code < 0:
             try:

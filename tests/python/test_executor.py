@@ -10,6 +10,8 @@ two CPUs (``ray.init(num_cpus=2)``) once for the module and shut it down after.
 import json
 import subprocess
 import sys
+import threading
+import time
 
 import pytest
 
@@ -123,10 +125,15 @@ def test_a_raising_run_is_recorded_as_failed_and_the_others_finish(name, referen
     assert results == reference[1]
 
 
-@pytest.mark.parametrize("name", ["local", "ray"])
-def test_a_dead_worker_is_retried(name, reference, tmp_path, request):
+@pytest.mark.parametrize("name", ["local", "local-forkserver", "ray"])
+def test_a_dead_worker_is_retried(name, reference, tmp_path, request, monkeypatch):
     if name == "ray":
         request.getfixturevalue("ray_instance")
+    if name == "local-forkserver":
+        # What a process that loaded Ray gets (see pool_context); the workers' exit statuses
+        # then come through the fork server's pipes, which only one thread may read.
+        monkeypatch.setitem(sys.modules, "grpc", type(sys)("grpc"))
+        name = "local"
     marker = tmp_path / "crashed-once"
     attempts = []
     results = experiment.run_experiment(
@@ -142,8 +149,29 @@ def test_a_dead_worker_is_retried(name, reference, tmp_path, request):
         # The record says how the worker died: FailOn(crash=True) exits with status 3.
         (crashed,) = [f for f in attempts if f["key"] == KEYS[0]]
         assert "worker process died" in crashed["error"] and "exit code 3" in crashed["error"]
+        assert "exit code 255" not in crashed["error"]  # the sign of two threads reaping
     assert results == reference[1]
     assert not list((tmp_path / "out").rglob("*.failed.json"))
+
+
+def test_exit_statuses_are_read_after_the_pool_has_reaped_its_workers():
+    # The pool fails its futures before its manager thread reaps the workers; reading the
+    # statuses meanwhile would race that thread. A stand-in pool whose manager thread stores
+    # the statuses a moment late: they must be what is reported.
+    class Worker:
+        exitcode = None
+
+    class Pool:
+        def __init__(self):
+            self._processes = {1: Worker(), 2: Worker()}
+            self._executor_manager_thread = threading.Thread(target=self._reap)
+            self._executor_manager_thread.start()
+
+        def _reap(self):
+            time.sleep(0.3)
+            self._processes[1].exitcode, self._processes[2].exitcode = 3, -15
+
+    assert executors._exit_statuses(Pool()) == "SIGTERM, exit code 3"
 
 
 def test_retries_and_executor_names_are_checked():
