@@ -28,6 +28,7 @@ import json
 import math
 import os
 import platform
+import shlex
 import signal
 import sys
 import tempfile
@@ -758,10 +759,31 @@ def write_plan(output: Path, kind: str, jobs: Sequence[tuple[RunSpec, Path]],
     return path
 
 
-def resume_command(command: str | None) -> str | None:
+def resume_command(command: str | None, output: str | os.PathLike) -> str | None:
+    """The command that finishes the folder ``output``: the recorded ``command`` with
+    ``--resume`` and with its output folder replaced by ``output``, since the folder may have
+    been copied or moved since it was written. None without a recorded command, or one that
+    is not a pi2kcca command line."""
     if not command:
         return None
-    return command if " --resume" in f" {command} " else f"{command} --resume"
+    try:
+        words = shlex.split(command)
+    except ValueError:
+        return None
+    kept = []
+    skip = False
+    for word in words:
+        if skip:
+            skip = False
+        elif word in ("--output", "-o"):
+            skip = True
+        elif not (word.startswith("--output=") or (word.startswith("-o") and word != "-o")):
+            kept.append(word)
+    if not kept or kept[0] != "pi2kcca":
+        return None
+    if "--resume" not in kept:
+        kept.append("--resume")
+    return " ".join(shlex.quote(w) for w in kept + ["--output", str(output)])
 
 
 def output_status(output: str | os.PathLike) -> dict[str, Any]:
@@ -825,7 +847,7 @@ def output_status(output: str | os.PathLike) -> dict[str, Any]:
         state = "unreadable"
     complete = len(groups["finished"]) == len(plan["runs"])
     return {"output": str(output), "kind": plan["kind"], "command": plan.get("command"),
-            "resume_command": resume_command(plan.get("command")),
+            "resume_command": resume_command(plan.get("command"), output),
             "planned": len(plan["runs"]), **groups, "complete": complete,
             "final_file": final_name, "final_state": state,
             "temporary_files": [str(p.relative_to(output).as_posix())

@@ -11,6 +11,8 @@ import copy
 import csv
 import json
 import os
+import shlex
+import shutil
 import signal
 import struct
 import subprocess
@@ -372,3 +374,29 @@ def test_a_task_file_can_be_reproduced(tmp_path):
     assert results["summary"]["my-task"]["paper"] is None
     assert "not checked" in (out / "report.md").read_text()
     assert png_size(out / "figures" / "my-task-joints.png")[0] > 0
+
+
+def test_status_of_a_copied_folder_resumes_the_copy_not_the_original(tmp_path, capsys):
+    # A folder copied (or moved) after it was interrupted: `status` must finish the copy.
+    original, copy_ = tmp_path / "original", tmp_path / "copied folder"
+    assert cli.main(["reproduce", "--tasks", "scara-one-via", "--algorithms", "pi2", *SMALL,
+                     "-o", str(original), "-q"]) == 0
+    shutil.copytree(original, copy_)
+    (copy_ / "results.json").unlink()
+    (copy_ / "runs" / "scara-one-via" / "pi2" / "repeat-001.json").unlink()
+    capsys.readouterr()
+    assert cli.main(["status", str(copy_)]) == 1
+    (advice,) = [line for line in capsys.readouterr().out.splitlines()
+                 if line.startswith("to finish: ")]
+    command = shlex.split(advice.removeprefix("to finish: "))
+    assert command[0] == "pi2kcca" and str(original) not in command
+    assert command[-2:] == ["--output", str(copy_)] and "--resume" in command
+    # The advice works as given and leaves the original alone.
+    before = {p: p.stat().st_mtime_ns for p in original.rglob("*")}
+    assert cli.main(command[1:] + ["-q"]) == 0
+    assert cli.main(["status", str(copy_)]) == 0
+    assert {p: p.stat().st_mtime_ns for p in original.rglob("*")} == before
+    assert experiment.resume_command("python -c 'x'", copy_) is None
+    assert experiment.resume_command("pi2kcca run --output='unclosed", copy_) is None
+    assert experiment.resume_command("pi2kcca sweep s.toml --output=a -ob", "c") == \
+        "pi2kcca sweep s.toml --resume --output c"
