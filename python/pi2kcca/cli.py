@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import math
 import os
 import shlex
 import sys
@@ -152,6 +153,8 @@ def _fit(args: argparse.Namespace) -> int:
         grid = pi2kcca.TimeGrid(args.duration, args.dt)
         demo = pi2kcca.minimum_jerk(args.start, args.end, grid)
         source = f"a minimum-jerk demonstration of {args.duration:g} s"
+    chain = _fit_chain(args)
+    notes = _check_against_chain(demo, chain, source) if chain is not None else []
     dmp = pi2kcca.fit_dmp(demo, n_basis=args.n_basis, method=args.method)
     out = dmp.rollout(demo.grid)
     error = out.positions - demo.positions
@@ -163,10 +166,81 @@ def _fit(args: argparse.Namespace) -> int:
         span = float(np.ptp(demo.positions[:, d]))
         share = f" ({100 * rms / span:.3f}% of its range)" if span > 0 else " (still joint)"
         print(f"  {name}: RMS error {rms:.3e}, max error {np.max(np.abs(error[:, d])):.3e}{share}")
+    if chain is not None:
+        print(f"checked against {chain.robot_name} ({chain.base_link} to {chain.tip_link}): "
+              "joints and position limits match")
+        for note in notes:
+            print(f"  note: {note}")
     if args.save:
         dmp.save(args.save, demo.joint_names)
         print(f"saved the DMP to {args.save}")
     return 0
+
+
+def _fit_chain(args: argparse.Namespace):
+    """The kinematic chain a demonstration is checked against: a task's (--task) or the one
+    from --base-link to --tip-link of --robot; None without either."""
+    if args.task and args.robot:
+        raise UserError("give --task or --robot, not both (a task names its robot)")
+    chain_flags = args.base_link or args.tip_link or args.fixed_joint
+    if args.task:
+        if chain_flags:
+            raise UserError("--base-link, --tip-link and --fixed-joint are for --robot; the "
+                            "task names its chain")
+        return pi2kcca.load_task(args.task).chain
+    if not args.robot:
+        if chain_flags:
+            raise UserError("--base-link, --tip-link and --fixed-joint need --robot")
+        return None
+    fixed = {}
+    for item in args.fixed_joint or []:
+        name, sep, value = item.partition("=")
+        try:
+            fixed[name] = float(value) if sep and name else float("nan")
+        except ValueError:
+            fixed[name] = float("nan")
+        if not math.isfinite(fixed[name]):
+            raise UserError(f"--fixed-joint expects NAME=VALUE with a finite value in rad or "
+                            f"m, got '{item}'")
+    robot = (pi2kcca.RobotModel.builtin(args.robot)
+             if args.robot in pi2kcca.builtin_robot_names()
+             else pi2kcca.RobotModel.from_urdf_file(args.robot))
+    if not args.tip_link:
+        raise UserError(f"--robot needs --tip-link, the link the chain ends at; {robot.name} "
+                        f"has the links {', '.join(robot.link_names)}")
+    return pi2kcca.KinematicChain(robot, args.base_link or "", args.tip_link, fixed)
+
+
+def _check_against_chain(demo, chain, source: str) -> list[str]:
+    """UserError if the demonstration cannot be a movement of the chain: another number of
+    joints, other joint names (a CSV header names them) or a position outside the URDF's
+    limits. Returns notes on what the robot could still not follow: speeds above the URDF's
+    velocity limits (a recording's finite differences are noisy, so this is not an error)."""
+    where = f"{chain.robot_name} from {chain.base_link} to {chain.tip_link}"
+    if demo.n_dofs != chain.n_joints:
+        raise UserError(f"{source} has {demo.n_dofs} joint columns, but {where} has "
+                        f"{chain.n_joints} moving joints ({', '.join(chain.joint_names)})")
+    if demo.joint_names and list(demo.joint_names) != list(chain.joint_names):
+        raise UserError(f"{source} names the joints {', '.join(demo.joint_names)}, but {where} "
+                        f"has {', '.join(chain.joint_names)} (in this order)")
+    names = demo.joint_names or chain.joint_names
+    times = demo.grid.times
+    q = demo.positions
+    for d, (low, high) in enumerate(zip(chain.lower_limits, chain.upper_limits)):
+        outside = np.flatnonzero((q[:, d] < low) | (q[:, d] > high))
+        if outside.size:
+            n = int(outside[0])
+            raise UserError(f"{source}: joint {names[d]} is at {q[n, d]:.6g} at t = "
+                            f"{times[n]:.6g} s, outside its limits [{low:.6g}, {high:.6g}] "
+                            f"({outside.size} of {demo.n_steps} samples are outside)")
+    notes = []
+    for d, limit in enumerate(chain.velocity_limits):
+        speed = np.abs(demo.velocities[:, d])
+        if limit > 0 and np.max(speed) > limit:
+            n = int(np.argmax(speed))
+            notes.append(f"joint {names[d]} moves at {speed[n]:.6g} at t = {times[n]:.6g} s, "
+                         f"above its velocity limit {limit:.6g}")
+    return notes
 
 
 # --- optimiser options as flags -----------------------------------------------------------
@@ -841,6 +915,17 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--n-basis", type=int, default=10, help="basis functions M (default 10)")
     fit.add_argument("--method", choices=["least_squares", "lwr"], default="least_squares")
     fit.add_argument("--save", help="write the learned DMP as JSON to this path")
+    check = fit.add_argument_group(
+        "checking against a robot", "refuse a demonstration that the robot's chain cannot "
+        "move: another number of joints, other joint names, positions outside the limits")
+    check.add_argument("--task", help="a preset's name or a task file: its robot and chain")
+    check.add_argument("--robot", help="a built-in robot's name or a URDF file")
+    check.add_argument("--base-link", help="with --robot: where the chain starts (default: "
+                       "the root link)")
+    check.add_argument("--tip-link", help="with --robot: where the chain ends")
+    check.add_argument("--fixed-joint", action="append", metavar="NAME=VALUE",
+                       help="with --robot: a joint of the chain locked at VALUE (rad or m), "
+                       "not in the recording; repeat for more")
     fit.set_defaults(handler=lambda args, argv: _fit(args))
     return parser
 

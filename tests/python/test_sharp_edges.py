@@ -177,3 +177,53 @@ def test_time_grid_limits_are_stated_in_whole_numbers():
     with pytest.raises(ValueError, match=r"duration / dt = 100000000 steps is more than the "
                        r"99999999 a time grid holds \(task files allow 1000000\)"):
         pi2kcca.TimeGrid(1e6, 0.01)
+
+
+def _scara_csv(path, header, columns):
+    """A 1 s recording: time, then the given functions of t, one column each."""
+    times = np.arange(0, 1.001, 0.01)
+    rows = [",".join([f"{t:.2f}"] + [f"{f(t):.6f}" for f in columns]) for t in times]
+    path.write_text((header + "\n" if header else "") + "\n".join(rows) + "\n")
+    return path
+
+
+def test_fit_checks_a_recording_against_the_robot(tmp_path):
+    # Without a robot, a CSV with the wrong number of columns fitted silently (item 17).
+    two = _scara_csv(tmp_path / "two.csv", "time,a,b", [np.sin, np.cos])
+    out = cli("fit", "--csv", str(two), "--task", "scara-two-via")
+    assert ("has 2 joint columns, but scara from base_link to tool has 3 moving joints "
+            "(q1, q2, q3)") in one_line_error(out)
+    named = _scara_csv(tmp_path / "named.csv", "time,q1,q3,q2", [np.sin, np.cos, np.sin])
+    out = cli("fit", "--csv", str(named), "--robot", "scara", "--tip-link", "tool",
+              "--fixed-joint", "q4=0")
+    assert "names the joints q1, q3, q2, but scara from base_link to tool has q1, q2, q3" in \
+        one_line_error(out)
+    # q2 reaches 3 rad at t = 1 s; the SCARA's q2 stops at 2.5 rad.
+    far = _scara_csv(tmp_path / "far.csv", "", [np.sin, lambda t: 3 * t, np.cos])
+    out = cli("fit", "--csv", str(far), "--task", "scara-two-via")
+    assert ("joint q2 is at 2.52 at t = 0.84 s, outside its limits [-2.5, 2.5] (17 of 101 "
+            "samples are outside)") in one_line_error(out)
+    # A movement the robot can make is fitted and said to be checked; one too fast is noted.
+    ok = _scara_csv(tmp_path / "ok.csv", "time,q1,q2,q3",
+                    [np.sin, lambda t: 2 * t, lambda t: 0.1 * np.cos(80 * t)])
+    out = cli("fit", "--csv", str(ok), "--robot", "scara", "--tip-link", "tool")
+    assert "has 3 joint columns, but scara from base_link to tool has 4 moving joints (q1, q2, " \
+        "q3, q4)" in one_line_error(out)  # the SCARA's q4 is not in the recording: lock it
+    out = cli("fit", "--csv", str(ok), "--robot", "scara", "--tip-link", "tool",
+              "--fixed-joint", "q4=0.0")
+    assert out.returncode == 0, out.stderr
+    assert "checked against scara (base_link to tool): joints and position limits match" in \
+        out.stdout
+    assert "note: joint q3 moves at 8" in out.stdout and "above its velocity limit 6" in out.stdout
+    assert "note: joint q1" not in out.stdout and "note: joint q2" not in out.stdout
+    # The flags that choose the chain are checked too.
+    assert "--robot needs --tip-link" in one_line_error(cli("fit", "--robot", "scara"))
+    assert "give --task or --robot, not both" in one_line_error(
+        cli("fit", "--task", "scara-two-via", "--robot", "scara"))
+    assert "--base-link, --tip-link and --fixed-joint need --robot" in one_line_error(
+        cli("fit", "--tip-link", "tool"))
+    assert "--fixed-joint expects NAME=VALUE with a finite value in rad or m, got 'q4'" in \
+        one_line_error(cli("fit", "--robot", "scara", "--tip-link", "tool", "--fixed-joint", "q4"))
+    # The default minimum-jerk demonstration is the paper's SCARA movement: it passes.
+    out = cli("fit", "--task", "scara-one-via")
+    assert out.returncode == 0 and "joints and position limits match" in out.stdout, out.stderr
