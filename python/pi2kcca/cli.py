@@ -594,8 +594,15 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     options = _options_of(args, args.option_names)
     experiment.check_options(task, args.algorithm, options)
     iterations = args.iterations or task.iterations
-    output = Path(args.output or f"results/run-{source.name}-{args.algorithm}")
+    differences = experiment.preset_differences(source)
+    # An edited copy of a preset that kept its name gets a folder of its own, not the preset's.
+    folder_name = source.name + ("-edited" if differences else "")
+    output = Path(args.output or f"results/run-{folder_name}-{args.algorithm}")
     experiment.check_output_dir(output)
+    if differences:
+        print(f"pi2kcca: note: {source.origin} is named '{source.name}' like the preset but "
+              f"differs from it in {', '.join(differences)}: it is a task of its own, not the "
+              "paper's; give it a name of its own to say so", file=sys.stderr)
     spec = experiment.RunSpec(source, args.algorithm, 0, args.seed, iterations,
                               tuple(sorted(options.items())), ())
     label = experiment.ALGORITHM_LABELS[args.algorithm]

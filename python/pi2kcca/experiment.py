@@ -246,6 +246,37 @@ def resolve_task(name_or_path: str) -> TaskSource:
     return _source_of(text, str(path.resolve().parent), str(path))
 
 
+def preset_differences(source: TaskSource) -> list[str] | None:
+    """For a task named like a preset: the keys in which it differs from the preset, dotted
+    (e.g. ``["via", "learning.exploration"]``); [] if it is the preset, whatever its comments
+    and layout. None for a task not named like a preset. An edited copy of a preset that kept
+    the name must not pass for it: it is not compared with the paper's tables."""
+    if source.name not in pi2kcca.task_names():
+        return None
+    preset = pi2kcca.preset_toml(source.name)
+    if source.toml == preset:
+        return []
+    try:
+        import tomllib
+    except ImportError:  # Python < 3.11
+        try:
+            import tomli as tomllib
+        except ImportError:
+            return ["the file's text (install tomli to name the keys)"]
+    return _differences(tomllib.loads(source.toml), tomllib.loads(preset), "")
+
+
+def _differences(ours: dict[str, Any], theirs: dict[str, Any], prefix: str) -> list[str]:
+    keys = []
+    for key in sorted(set(ours) | set(theirs)):
+        a, b = ours.get(key), theirs.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            keys += _differences(a, b, f"{prefix}{key}.")
+        elif a != b:
+            keys.append(prefix + key)
+    return keys
+
+
 def _source_of(text: str, base_dir: str, origin: str) -> TaskSource:
     task = _build_task(text, base_dir, origin)
     return TaskSource(task.name, text, base_dir, origin)
@@ -1010,6 +1041,7 @@ def describe_task(source: TaskSource, figure_iteration: int) -> dict[str, Any]:
     task = task_of(source)
     return to_jsonable({
         "name": task.name, "description": task.description, "origin": source.origin,
+        "preset_differences": preset_differences(source),
         "base_dir": source.base_dir,
         "toml_sha256": source.sha256, "toml": source.toml,
         "joint_names": list(task.joint_names), "duration_s": task.grid.duration,
@@ -1036,7 +1068,8 @@ def aggregate(plan: ExperimentPlan, records: Sequence[dict[str, Any]]) -> dict[s
         for a in plan.algorithms:
             runs = [r for r in records if r["task"] == source.name and r["algorithm"] == a]
             stats[a] = summarise(runs)
-        paper = paper_values(source.name, tables)
+        # An edited copy of a preset that kept its name is not the paper's task.
+        paper = paper_values(source.name, tables) if not preset_differences(source) else None
         summary[source.name] = {
             "algorithms": stats,
             "paper": paper,

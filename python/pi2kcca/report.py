@@ -24,6 +24,24 @@ MD_LABELS = {"pi2": "PI²", "pi2_cma": "PI²-CMA", "pi2_kcca": "PI²-KCCA",
 ORDERING_TEXT = "PI²-CMA-KCCA < PI²-KCCA < PI²-CMA < PI²"
 
 
+def paper_numbers(results: dict[str, Any], name: str) -> dict[str, Any] | None:
+    """The paper's table and figure numbers of a task, None for a task that is not one of the
+    paper's, including an edited copy of a preset that kept the preset's name."""
+    if results["tasks"][name].get("preset_differences"):
+        return None
+    return PAPER_NUMBERS.get(name)
+
+
+def edited_preset_sentence(results: dict[str, Any], name: str) -> list[str]:
+    """For an edited copy of a preset that kept its name: say so (Markdown lines)."""
+    differences = results["tasks"][name].get("preset_differences")
+    if not differences:
+        return []
+    return [f"This task is named like the preset {name} but is not the preset: it differs in "
+            f"{', '.join(f'`{k}`' for k in differences)}. It is not compared with the paper.",
+            ""]
+
+
 def sci(x: float | None, digits: int = 4) -> str:
     """2.2341e8 style: short, and the same in Markdown, CSV and on a terminal."""
     if x is None or not np.isfinite(x):
@@ -74,7 +92,7 @@ def _figure_jobs(results: dict[str, Any], output: Path) -> list[tuple[str, dict[
         info = results["tasks"][name]
         source = (name, info["toml"], info.get("base_dir", "."), info.get("origin", name))
         files = figure_paths(name)
-        numbers = PAPER_NUMBERS.get(name, {})
+        numbers = paper_numbers(results, name) or {}
         cf = (lambda k: f" (cf. the paper's Figure {numbers[k]})") if numbers else (lambda k: "")
         repeats = results["plan"]["repeats"][name]
         iterations = results["plan"]["iterations"][name]
@@ -272,11 +290,12 @@ def task_section(results: dict[str, Any], name: str) -> list[str]:
     s = results["summary"][name]
     info = results["tasks"][name]
     plan = results["plan"]
-    numbers = PAPER_NUMBERS.get(name)
+    numbers = paper_numbers(results, name)
     table = f"Table {numbers['table']}" if numbers else "Final cost"
     files = figure_paths(name)
     via = ", ".join(f"{v['time_s']:g} s" for v in info["via_points"]) or "none"
     lines = [f"## {name}", "", f"{info['description']}", "",
+             *edited_preset_sentence(results, name),
              f"Joints {', '.join(info['joint_names'])}; via points at {via}; "
              f"{plan['repeats'][name]} repeats x {plan['iterations'][name]} iterations; "
              f"lambda_init = {_exploration(results, name)}; cost: {_space(info)}.", "",
@@ -380,7 +399,7 @@ def summary_table(results: dict[str, Any]) -> list[str]:
              "|---|---|---:|---:|---:|---:|---:|"]
     verdicts = []
     for name, s in results["summary"].items():
-        numbers = PAPER_NUMBERS.get(name)
+        numbers = paper_numbers(results, name)
         first = name + (f" (Table {numbers['table']})" if numbers else "")
         for i, (a, st) in enumerate(s["algorithms"].items()):
             paper = sci(s["paper"][a]["best"]) if s["paper"] else "—"

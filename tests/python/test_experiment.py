@@ -400,3 +400,42 @@ def test_status_of_a_copied_folder_resumes_the_copy_not_the_original(tmp_path, c
     assert experiment.resume_command("pi2kcca run --output='unclosed", copy_) is None
     assert experiment.resume_command("pi2kcca sweep s.toml --output=a -ob", "c") == \
         "pi2kcca sweep s.toml --resume --output c"
+
+
+def test_an_edited_copy_of_a_preset_does_not_pass_for_it(tmp_path, monkeypatch, capsys):
+    # `tasks show scara-two-via > t.toml`, a via point moved, the name kept (issue 16, item 4):
+    # it is not the paper's task, so it gets no "Table 3" and no folder of the preset's.
+    text = pi2kcca.preset_toml("scara-two-via")
+    edited = tmp_path / "t.toml"
+    edited.write_text(text.replace("position_cm = [18.2, 8.1, 0.0]",
+                                   "position_cm = [18.0, 8.1, 0.0]"))
+    assert experiment.preset_differences(experiment.resolve_task(str(edited))) == ["via"]
+    # The preset itself, and a copy without its comments, are the preset.
+    assert experiment.preset_differences(experiment.resolve_task("scara-two-via")) == []
+    bare = tmp_path / "bare.toml"
+    bare.write_text("\n".join(line.split("#")[0].rstrip() for line in text.splitlines()))
+    assert experiment.preset_differences(experiment.resolve_task(str(bare))) == []
+    renamed = tmp_path / "mine.toml"
+    renamed.write_text(text.replace('name = "scara-two-via"', 'name = "mine"'))
+    assert experiment.preset_differences(experiment.resolve_task(str(renamed))) is None
+    # reproduce: the copy is reported as a task of its own.
+    assert cli.main(["reproduce", "--tasks", str(edited), "--algorithms", "pi2", *SMALL,
+                     "-o", str(tmp_path / "out"), "-q"]) == 0
+    results = json.loads((tmp_path / "out" / "results.json").read_text())
+    assert results["summary"]["scara-two-via"]["paper"] is None
+    report = (tmp_path / "out" / "report.md").read_text()
+    assert "Table 3" not in report and "Figure 5" not in report
+    assert "named like the preset scara-two-via but is not the preset: it differs in `via`" in \
+        report
+    # ... while the preset itself still is the paper's.
+    assert cli.main(["reproduce", "--tasks", str(bare), "--algorithms", "pi2", *SMALL,
+                     "-o", str(tmp_path / "bare-out"), "-q"]) == 0
+    assert "Table 3" in (tmp_path / "bare-out" / "report.md").read_text()
+    # run: its own default folder, and a note that says why.
+    monkeypatch.chdir(tmp_path)
+    capsys.readouterr()
+    assert cli.main(["run", str(edited), "--iterations", "2", "-q"]) == 0
+    assert (tmp_path / "results" / "run-scara-two-via-edited-pi2_cma_kcca" / "run.json").exists()
+    assert not (tmp_path / "results" / "run-scara-two-via-pi2_cma_kcca").exists()
+    assert f"note: {edited} is named 'scara-two-via' like the preset but differs from it in " \
+        "via" in capsys.readouterr().err
