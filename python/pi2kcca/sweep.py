@@ -17,6 +17,7 @@ import dataclasses
 import itertools
 import math
 import os
+import re
 from pathlib import Path
 from typing import Any, Callable
 
@@ -39,7 +40,39 @@ _RANDOM_KEYS = {"min", "max", "log", "integer", "choices"}
 
 
 class SweepError(ExperimentError):
-    """A mistake in a sweep file (one line, naming the file and the key)."""
+    """A mistake in a sweep file (one line, naming the file, the line and the key). ``key``
+    and ``table`` ("" for the top level) say where it is, for the line number."""
+
+    def __init__(self, message: str, key: str | None = None, table: str = "",
+                 line: int | None = None):
+        super().__init__(message)
+        self.key, self.table, self.line = key, table, line
+
+
+_HEADER = re.compile(r"^\s*\[\[?\s*([^\]]+?)\s*\]\]?\s*(#.*)?$")
+_ASSIGNMENT = re.compile(r"^\s*([A-Za-z0-9_.\"' -]+?)\s*=")
+
+
+def _line_of(text: str, table: str, key: str) -> int | None:
+    """The line (from 1) of ``text`` where ``key`` of ``table`` is set (or the table ``key``
+    begins, at the top level); None if it is not found. TOML parsers give no positions of
+    keys, so this reads the lines: table headers and ``key =`` assignments, dotted or not."""
+    want = f"{table}.{key}" if table else key
+    current = ""
+    for number, line in enumerate(text.splitlines(), 1):
+        header = _HEADER.match(line)
+        if header:
+            current = re.sub(r"[\s\"']", "", header.group(1))
+            if current == want:
+                return number
+            continue
+        assignment = _ASSIGNMENT.match(line)
+        if assignment:
+            name = re.sub(r"[\s\"']", "", assignment.group(1))
+            full = f"{current}.{name}" if current else name
+            if full == want or full.startswith(want + "."):
+                return number
+    return None
 
 
 @dataclasses.dataclass
@@ -127,7 +160,9 @@ def _toml_loads(text: str) -> dict[str, Any]:
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
-        raise SweepError(f"not valid TOML: {error}") from None
+        line = re.search(r"at line (\d+)", str(error))
+        raise SweepError(f"not valid TOML: {error}",
+                         line=int(line.group(1)) if line else None) from None
 
 
 def parse_sweep(text: str, origin: str = "<sweep>", base_dir: Path | None = None) -> Sweep:
@@ -136,16 +171,16 @@ def parse_sweep(text: str, origin: str = "<sweep>", base_dir: Path | None = None
     try:
         return _parse(text, origin, base_dir or Path.cwd())
     except SweepError as error:
-        raise SweepError(f"{origin}: {error}") from None
-    except ExperimentError as error:  # from resolve_task / check_options
+        line = error.line or (_line_of(text, error.table, error.key) if error.key else None)
+        where = f"{origin}:{line}" if line else origin
+        raise SweepError(f"{where}: {error}", error.key, error.table, line) from None
+    except ExperimentError as error:  # anything else from the experiment's checks
         raise SweepError(f"{origin}: {error}") from None
 
 
 def _kind(value: Any, kind, key: str, what: str):
-    if isinstance(value, bool) and kind is not bool:
-        raise SweepError(f"'{key}' must be {what}, got {value!r}")
-    if not isinstance(value, kind):
-        raise SweepError(f"'{key}' must be {what}, got {value!r}")
+    if (isinstance(value, bool) and kind is not bool) or not isinstance(value, kind):
+        raise SweepError(f"'{key}' must be {what}, got {value!r}", key)
     return value
 
 
@@ -155,46 +190,50 @@ def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
         # The keys of a task would be "unknown" here; the file's kind is what is wrong.
         raise SweepError("this is a task file (format = \"pi2kcca.task\"), not a sweep file "
                          f"(format = \"{SWEEP_FORMAT}\"): run it with `pi2kcca run FILE`, or "
-                         "name it in a sweep file's tasks = [...]")
+                         "name it in a sweep file's tasks = [...]", "format")
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
         raise SweepError(f"unknown key '{unknown[0]}'; expected some of "
-                         f"{', '.join(sorted(_TOP_KEYS))}")
+                         f"{', '.join(sorted(_TOP_KEYS))}", unknown[0])
     if data.get("format") != SWEEP_FORMAT:
-        raise SweepError(f"format must be \"{SWEEP_FORMAT}\", got {data.get('format')!r}")
+        raise SweepError(f"format must be \"{SWEEP_FORMAT}\", got {data.get('format')!r}",
+                         "format")
     if data.get("format_version") != SWEEP_FORMAT_VERSION:
         raise SweepError(f"format_version {data.get('format_version')!r} is not supported "
-                         f"(this pi2kcca reads {SWEEP_FORMAT_VERSION})")
+                         f"(this pi2kcca reads {SWEEP_FORMAT_VERSION})", "format_version")
     search = data.get("search", "grid")
     if search not in ("grid", "random"):
-        raise SweepError(f"search must be \"grid\" or \"random\", got {search!r}")
+        raise SweepError(f"search must be \"grid\" or \"random\", got {search!r}", "search")
     other = "random" if search == "grid" else "grid"
     if other in data:
-        raise SweepError(f"[{other}] is given but search = \"{search}\"")
+        raise SweepError(f"[{other}] is given but search = \"{search}\"", other)
     for key in ("samples", "sample_seed"):
         if key in data and search != "random":
-            raise SweepError(f"'{key}' is for search = \"random\" only")
+            raise SweepError(f"'{key}' is for search = \"random\" only", key)
 
     names = _kind(data.get("tasks", experiment.default_tasks()), list, "tasks",
                   "a list of task names or files")
     if not names:
-        raise SweepError("'tasks' is empty")
+        raise SweepError("'tasks' is empty", "tasks")
     sources = []
     for name in names:
         _kind(name, str, "tasks", "a list of task names or files")
         local = base_dir / name
-        sources.append(experiment.resolve_task(str(local) if local.exists() else name))
+        try:
+            sources.append(experiment.resolve_task(str(local) if local.exists() else name))
+        except ExperimentError as error:
+            raise SweepError(str(error), "tasks") from None
     task_names = [s.name for s in sources]
     if len(set(task_names)) != len(task_names):
-        raise SweepError("a task is given more than once")
+        raise SweepError("a task is given more than once", "tasks")
     algorithms = _kind(data.get("algorithms", list(experiment.ALGORITHMS)), list,
                        "algorithms", "a list of algorithm names")
     for a in algorithms:
         if a not in experiment.ALGORITHMS:
             raise SweepError(f"unknown algorithm {a!r}; expected some of "
-                             f"{', '.join(experiment.ALGORITHMS)}")
+                             f"{', '.join(experiment.ALGORITHMS)}", "algorithms")
     if not algorithms or len(set(algorithms)) != len(algorithms):
-        raise SweepError("'algorithms' must be a non-empty list without repeats")
+        raise SweepError("'algorithms' must be a non-empty list without repeats", "algorithms")
     seeds = _kind(data.get("seeds", 5), int, "seeds", "a whole number >= 1")
     base_seed = _kind(data.get("base_seed", 0), int, "base_seed", "a whole number >= 0")
     iterations = data.get("iterations")
@@ -203,14 +242,15 @@ def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
     for key, value, low in (("seeds", seeds, 1), ("base_seed", base_seed, 0),
                             ("iterations", iterations, 1)):
         if value is not None and value < low:
-            raise SweepError(f"'{key}' must be >= {low}, got {value}")
+            raise SweepError(f"'{key}' must be >= {low}, got {value}", key)
 
     allowed = set(experiment.optimizer_option_defaults()) | {"exploration", EXPLORATION_SCALE}
 
     def check_name(name: str, where: str) -> None:
         if name not in allowed:
             raise SweepError(f"unknown optimiser option '{name}' in [{where}]; expected an "
-                             "option of pi2kcca.OptimizerConfig or exploration_scale")
+                             "option of pi2kcca.OptimizerConfig or exploration_scale", name,
+                             where)
 
     fixed = _kind(data.get("fixed", {}), dict, "fixed", "a table of option = value")
     for name in fixed:
@@ -227,15 +267,18 @@ def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
     for config in configs:
         clash = sorted(set(config) & set(fixed))
         if clash:
-            raise SweepError(f"option '{clash[0]}' is both fixed and searched")
+            raise SweepError(f"option '{clash[0]}' is both fixed and searched", clash[0],
+                             "fixed")
         configurations.append({**fixed, **config})
     for config in configurations:
         if "exploration" in config and EXPLORATION_SCALE in config:
-            raise SweepError("give exploration or exploration_scale, not both")
+            raise SweepError("give exploration or exploration_scale, not both",
+                             *_option_place(data, "exploration"))
         scale = config.get(EXPLORATION_SCALE)
         if scale is not None and (isinstance(scale, bool) or not isinstance(scale, (int, float))
                                   or not scale > 0):
-            raise SweepError(f"exploration_scale must be a number > 0, got {scale!r}")
+            raise SweepError(f"exploration_scale must be a number > 0, got {scale!r}",
+                             *_option_place(data, EXPLORATION_SCALE))
     sweep = Sweep(str(data.get("name", Path(origin).stem)), str(data.get("description", "")),
                   search, sources, list(algorithms), seeds, base_seed, iterations,
                   configurations, origin, data)
@@ -245,8 +288,23 @@ def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
         for source in sources:
             task = experiment.task_of(source)
             for a in algorithms:
-                experiment.check_options(task, a, sweep.options_for(config, task))
+                try:
+                    experiment.check_options(task, a, sweep.options_for(config, task))
+                except ExperimentError as error:
+                    # The option the message names, where the file sets it.
+                    named = [k for k in config if re.search(rf"\b{re.escape(k)}\b", str(error))]
+                    raise SweepError(str(error), *(_option_place(data, named[0]) if named
+                                                   else (None,))) from None
     return sweep
+
+
+def _option_place(data: dict[str, Any], name: str) -> tuple[str | None, str]:
+    """(key, table) of the optimiser option ``name`` in the sweep file: the first of [fixed],
+    [grid] and [random] that sets it."""
+    for table in ("fixed", "grid", "random"):
+        if isinstance(data.get(table), dict) and name in data[table]:
+            return name, table
+    return None, ""
 
 
 def _grid_axes(grid: dict[str, Any], check_name) -> dict[str, list[Any]]:
@@ -254,7 +312,8 @@ def _grid_axes(grid: dict[str, Any], check_name) -> dict[str, list[Any]]:
     for name, values in grid.items():
         check_name(name, "grid")
         if not isinstance(values, list) or not values:
-            raise SweepError(f"[grid] {name} must be a non-empty list of values, got {values!r}")
+            raise SweepError(f"[grid] {name} must be a non-empty list of values, got {values!r}",
+                             name, "grid")
         axes[name] = values
     return axes
 
@@ -262,29 +321,31 @@ def _grid_axes(grid: dict[str, Any], check_name) -> dict[str, list[Any]]:
 def _random_configs(spaces: dict[str, Any], data: dict[str, Any], check_name):
     samples = _kind(data.get("samples", 10), int, "samples", "a whole number >= 1")
     if samples < 1:
-        raise SweepError(f"'samples' must be >= 1, got {samples}")
+        raise SweepError(f"'samples' must be >= 1, got {samples}", "samples")
     sample_seed = _kind(data.get("sample_seed", 0), int, "sample_seed", "a whole number >= 0")
     if sample_seed < 0:
-        raise SweepError(f"'sample_seed' must be >= 0, got {sample_seed}")
+        raise SweepError(f"'sample_seed' must be >= 0, got {sample_seed}", "sample_seed")
     for name, space in spaces.items():
         check_name(name, "random")
         if not isinstance(space, dict):
             raise SweepError(f"[random] {name} must be {{min = .., max = ..}} or "
-                             f"{{choices = [..]}}, got {space!r}")
+                             f"{{choices = [..]}}, got {space!r}", name, "random")
         unknown = sorted(set(space) - _RANDOM_KEYS)
         if unknown:
             raise SweepError(f"[random] {name}: unknown key '{unknown[0]}'; expected some of "
-                             f"{', '.join(sorted(_RANDOM_KEYS))}")
+                             f"{', '.join(sorted(_RANDOM_KEYS))}", name, "random")
         if "choices" in space:
             if set(space) != {"choices"} or not isinstance(space["choices"], list) \
                     or not space["choices"]:
-                raise SweepError(f"[random] {name}: choices must be a non-empty list, alone")
+                raise SweepError(f"[random] {name}: choices must be a non-empty list, alone",
+                                 name, "random")
             continue
         low, high = space.get("min"), space.get("max")
         if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (low, high)):
-            raise SweepError(f"[random] {name}: min and max must be numbers")
+            raise SweepError(f"[random] {name}: min and max must be numbers", name, "random")
         if not low <= high or (space.get("log") and not low > 0):
-            raise SweepError(f"[random] {name}: need min <= max (and min > 0 with log)")
+            raise SweepError(f"[random] {name}: need min <= max (and min > 0 with log)", name,
+                             "random")
     # One generator, sampling the options in the file's order: the same file gives the same
     # configurations on every machine.
     rng = np.random.default_rng(sample_seed)

@@ -133,31 +133,36 @@ kcca_width = { choices = [0.5, 1.0] }
         a.configurations
 
 
-@pytest.mark.parametrize("change, message", [
-    (("format_version = 1", "format_version = 2"), "format_version 2 is not supported"),
-    (('format = "pi2kcca.sweep"', 'format = "other"'), "format must be \"pi2kcca.sweep\""),
-    (("seeds = 2", "seeds = 2\nrepeats = 3"), "unknown key 'repeats'"),
-    (("[grid]", "[grid]\nsharpnes = [1.0]"), "unknown optimiser option 'sharpnes' in [grid]"),
-    (("n_rollouts = 8", "n_rolouts = 8"), "unknown optimiser option 'n_rolouts' in [fixed]"),
-    (("n_rollouts = 8", "n_rollouts = -3"), "bad optimiser option"),
-    (("seeds = 2", "seeds = 0"), "'seeds' must be >= 1"),
-    (("seeds = 2", "seeds = \"two\""), "'seeds' must be a whole number"),
-    (('"scara-one-via"', '"no-such-task"'), "unknown task 'no-such-task'"),
-    (('"pi2_cma"]', '"pi3"]'), "unknown algorithm 'pi3'"),
-    (("iterations = 3", "iterations = 3\nsamples = 3"),
+# SMALL's lines: 2 format, 3 format_version, 5 tasks, 6 algorithms, 7 seeds, 8 iterations,
+# 10 [fixed], 11 n_rollouts, 13 [grid], 14 exploration_scale; an inserted line shifts the rest.
+@pytest.mark.parametrize("change, line, message", [
+    (("format_version = 1", "format_version = 2"), 3, "format_version 2 is not supported"),
+    (('format = "pi2kcca.sweep"', 'format = "other"'), 2, "format must be \"pi2kcca.sweep\""),
+    (("seeds = 2", "seeds = 2\nrepeats = 3"), 8, "unknown key 'repeats'"),
+    (("[grid]", "[grid]\nsharpnes = [1.0]"), 14, "unknown optimiser option 'sharpnes' in [grid]"),
+    (("n_rollouts = 8", "n_rolouts = 8"), 11, "unknown optimiser option 'n_rolouts' in [fixed]"),
+    (("n_rollouts = 8", "n_rollouts = -3"), 11, "bad optimiser option"),
+    (("seeds = 2", "seeds = 0"), 7, "'seeds' must be >= 1"),
+    (("seeds = 2", "seeds = \"two\""), 7, "'seeds' must be a whole number"),
+    (('"scara-one-via"', '"no-such-task"'), 5, "unknown task 'no-such-task'"),
+    (('"pi2_cma"]', '"pi3"]'), 6, "unknown algorithm 'pi3'"),
+    (("iterations = 3", "iterations = 3\nsamples = 3"), 9,
      "'samples' is for search = \"random\" only"),
-    (("[0.5, 2.0]", "[]"), "[grid] exploration_scale must be a non-empty list"),
-    (("[0.5, 2.0]", "0.5"), "[grid] exploration_scale must be a non-empty list"),
-    (("[0.5, 2.0]", "[-1.0]"), "exploration_scale must be a number > 0"),
-    (("[fixed]", "[fixed]\nexploration_scale = 1.0"), "both fixed and searched"),
-    (("[grid]", "[grid]\nexploration = [1.0]"), "exploration or exploration_scale, not both"),
-    (("seeds = 2", "seeds = 2 2"), "not valid TOML"),
+    (("[0.5, 2.0]", "[]"), 14, "[grid] exploration_scale must be a non-empty list"),
+    (("[0.5, 2.0]", "0.5"), 14, "[grid] exploration_scale must be a non-empty list"),
+    (("[0.5, 2.0]", "[-1.0]"), 14, "exploration_scale must be a number > 0"),
+    (("[fixed]", "[fixed]\nexploration_scale = 1.0"), 11, "both fixed and searched"),
+    (("[grid]", "[grid]\nexploration = [1.0]"), 14, "exploration or exploration_scale, not both"),
+    (("seeds = 2", "seeds = 2 2"), 7, "not valid TOML"),
+    (("[grid]", "[grid]\nn_elites = [100]"), 14, "bad optimiser option"),
+    (("[fixed]\nn_rollouts = 8", "fixed.n_rollouts = 0"), 10, "bad optimiser option"),
 ])
-def test_sweep_file_errors_are_one_line(change, message):
+def test_sweep_file_errors_are_one_line_with_the_line_number(change, line, message):
+    # Sweep-file errors start with "<file>:<line>:" as task-file errors do (issue 16, item 14).
     with pytest.raises(sweeps.SweepError) as caught:
         parse(SMALL.replace(*change))
     text = str(caught.value)
-    assert text.startswith("test.toml: ") and message in text and "\n" not in text
+    assert text.startswith(f"test.toml:{line}: ") and message in text and "\n" not in text, text
 
 
 def test_random_space_errors_are_one_line():
@@ -229,4 +234,4 @@ def test_cli_sweep_errors_are_one_line(tmp_path):
     task.write_text(pi2kcca.preset_toml("scara-one-via"))
     out = run_cli(str(task))
     assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
-    assert "my-task.toml: this is a task file" in out.stderr and "pi2kcca run" in out.stderr
+    assert "my-task.toml:4: this is a task file" in out.stderr and "pi2kcca run" in out.stderr
