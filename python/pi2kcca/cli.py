@@ -381,6 +381,21 @@ def _interrupted(out, bar, stop, runs_dir) -> int:
     return 130
 
 
+def _on_interrupt(out: _Output, bar, in_progress: int) -> None:
+    """The first Ctrl-C of reproduce or sweep: say that the runs in progress are finishing,
+    so that the wait is not taken for a hang (and a second Ctrl-C thrown in unknowingly)."""
+    out.event("stopping", in_progress=in_progress)
+    if in_progress == 0 or out.jsonl:
+        return
+    line = (f"pi2kcca: Ctrl-C: waiting for the {in_progress} run"
+            f"{'s' if in_progress > 1 else ''} in progress to finish and be stored; Ctrl-C "
+            "again stops at once, without them")
+    if bar is not None:
+        bar.write(line, file=sys.stderr)
+    else:
+        print(line, file=sys.stderr)
+
+
 def _on_failure(out: _Output, bar, failure: dict[str, Any]) -> None:
     what = ("failed for good" if failure["final"] else
             f"failed (attempt {failure['attempt']} of {failure['attempts_allowed']}), retrying")
@@ -466,7 +481,8 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
                                             on_run=on_run, on_start=on_start,
                                             executor=executor, retries=args.retries,
                                             on_failure=lambda f: _on_failure(out, bar, f),
-                                            command=command)
+                                            command=command,
+                                            on_interrupt=lambda n: _on_interrupt(out, bar, n))
     except experiment.Interrupted as stop:
         return _interrupted(out, bar, stop, stop.runs_dir)
     except executors.RunsFailed as failed:
@@ -554,7 +570,8 @@ def _sweep_into(args: argparse.Namespace, argv: list[str], out: _Output, sweep,
         results = sweeps.run_sweep(sweep, output, executor, resume=args.resume,
                                    retries=args.retries, on_start=on_start, on_run=on_run,
                                    on_failure=lambda f: _on_failure(out, bar, f),
-                                   command=command)
+                                   command=command,
+                                   on_interrupt=lambda n: _on_interrupt(out, bar, n))
     except experiment.Interrupted as stop:
         return _interrupted(out, bar, stop, output / "runs")
     finally:
@@ -583,6 +600,44 @@ def _sweep_into(args: argparse.Namespace, argv: list[str], out: _Output, sweep,
 
 
 # --- run ------------------------------------------------------------------------------------
+
+
+class _StopOnCtrlC:
+    """While active (in the main thread, with SIGINT at its default): the first Ctrl-C asks the
+    run to stop after the iteration in progress, so that what it learned is written; a second
+    one interrupts at once. Elsewhere Ctrl-C keeps its usual effect."""
+
+    def __init__(self, out: "_Output"):
+        self.out = out
+        self.asked = False
+        self._previous = None
+
+    def requested(self) -> bool:
+        return self.asked
+
+    def _handle(self, signum, frame) -> None:
+        if self.asked:
+            raise KeyboardInterrupt
+        self.asked = True
+        self.out.event("stopping")
+        if not self.out.jsonl:
+            print("pi2kcca: Ctrl-C: stopping after this iteration and writing the run so far; "
+                  "Ctrl-C again stops at once, without it", file=sys.stderr, flush=True)
+
+    def __enter__(self) -> "_StopOnCtrlC":
+        import signal
+        import threading
+
+        if (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler):
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
 
 
 def _run(args: argparse.Namespace, argv: list[str]) -> int:
@@ -630,7 +685,10 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
         out.event("iteration", iteration=p, cost=cost, best_rollout_cost=best,
                   mode=mode[-1] if mode is not None and len(mode) else None)
 
-    record = experiment.execute_run(spec, on_iteration)
+    with _StopOnCtrlC(out) as stop:
+        record = experiment.execute_run(spec, on_iteration, should_stop=stop.requested)
+    stopped = record.get("interrupted_after_iteration")
+    iterations = stopped or iterations  # what the files below hold
     record["command"] = "pi2kcca " + " ".join(shlex.quote(a) for a in argv)
     experiment.write_json_atomic(output / "run.json", record)
     report.export_policy(task, record["final_weights"], output,
@@ -667,6 +725,13 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     out.text(f"wrote {', '.join(files)} to {output}/")
     if out.quiet:
         print(f"{record['final_cost']:.6e} {output}")
+    if stopped is not None:
+        out.event("interrupted", iteration=stopped, of=spec.iterations, output=str(output),
+                  files=files)
+        print(f"pi2kcca: interrupted after iteration {stopped} of {spec.iterations}: the files "
+              f"in {output}/ hold the run so far (run.json: interrupted_after_iteration)",
+              file=sys.stderr)
+        return 130
     out.event("done", final_cost=record["final_cost"], decline_rate=record["decline_rate"],
               via_errors_mm=record["via_errors_mm"], end_error_mm=record["end_error_mm"],
               within_tolerances=success["at_end"],

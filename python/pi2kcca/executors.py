@@ -174,6 +174,10 @@ class LocalExecutor:
         except Exception as error:  # noqa: BLE001 - e.g. a record that cannot be pickled
             return index, "error", (f"{type(error).__name__}: {error}", "")
 
+    def in_progress(self) -> int:
+        """How many runs the workers are performing now (those stop() waits for)."""
+        return sum(f.running() for f in self._futures)
+
     def stop(self) -> list[Outcome]:
         """After Ctrl-C: hands out nothing more, waits for the runs in progress (the workers
         ignore SIGINT) and returns their outcomes, so that they are stored too."""
@@ -182,6 +186,16 @@ class LocalExecutor:
             self._pool.shutdown(wait=True, cancel_futures=True)
         finished = [f for f in self._futures if f.done() and not f.cancelled()]
         return [self._outcome(f) for f in finished]
+
+    def kill(self) -> None:
+        """After a second Ctrl-C: ends the runs in progress at once (their work is lost)."""
+        self._inline.clear()
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            for process in list((getattr(pool, "_processes", None) or {}).values()):
+                process.terminate()
+            pool.shutdown(wait=False, cancel_futures=True)
+        self._futures.clear()
 
     def close(self) -> None:
         if self._pool is not None:
@@ -259,6 +273,13 @@ class RayExecutor:
             return index, "error", (f"{type(error).__name__}: {' '.join(str(error).split())}",
                                     "")
 
+    def in_progress(self) -> int:
+        """Always 0: stop() cancels the runs in progress rather than wait for them."""
+        return 0
+
+    def kill(self) -> None:
+        self.stop()
+
     def stop(self) -> list[Outcome]:
         self._queue.clear()
         ready, running = self._ray.wait(list(self._refs), num_returns=len(self._refs),
@@ -300,6 +321,7 @@ def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bo
                  on_start: Callable[[int, int], None] | None = None,
                  on_run: Callable[[dict[str, Any], int, int, bool], None] | None = None,
                  on_failure: Callable[[dict[str, Any]], None] | None = None,
+                 on_interrupt: Callable[[int], None] | None = None,
                  ) -> tuple[list[dict[str, Any] | None], list[dict[str, Any]]]:
     """Performs every job (a RunSpec and the runs/ folder it is stored under) not already
     stored (with ``resume``), and returns (records in job order, None for a failed run; the
@@ -309,7 +331,9 @@ def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bo
 
     on_start(total, already_done) once; on_run(record, done, total, reused) after each run;
     on_failure(failure) after each failed attempt. Ctrl-C raises Interrupted after the runs in
-    progress are stored. The executor is closed at the end.
+    progress are stored; on_interrupt(n) is called first, with how many runs are in progress
+    (to say that they are being waited for), and a second Ctrl-C ends them at once, unstored.
+    The executor is closed at the end.
     """
     if retries < 0:
         raise ExperimentError(f"retries must be >= 0, got {retries}")
@@ -370,7 +394,14 @@ def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bo
             for outcome in executor.wait():
                 handle(*outcome, retry=True)
     except KeyboardInterrupt:
-        for outcome in executor.stop():
+        try:
+            if on_interrupt:
+                on_interrupt(executor.in_progress())
+            outcomes = executor.stop()
+        except KeyboardInterrupt:  # a second Ctrl-C: the runs in progress are given up
+            executor.kill()
+            outcomes = []
+        for outcome in outcomes:
             if outcome[1] == "ok":
                 handle(*outcome, retry=False)
         raise Interrupted(done, total, jobs[0][1] if jobs else Path("runs")) from None

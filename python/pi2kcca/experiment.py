@@ -467,9 +467,12 @@ def policy_trajectory(task, weights) -> "pi2kcca.Trajectory":
 
 
 def execute_run(spec: RunSpec,
-                on_iteration: Callable[[int, Any], None] | None = None) -> dict[str, Any]:
+                on_iteration: Callable[[int, Any], None] | None = None,
+                should_stop: Callable[[], bool] | None = None) -> dict[str, Any]:
     """Performs one run and returns its record (JSON-able). on_iteration(p, optimizer) is called
-    after update p = 1..P (the command line's `run` prints the learning curve with it)."""
+    after update p = 1..P (the command line's `run` prints the learning curve with it). If
+    should_stop() is true after an update p < P, the run ends there: its record is of the p
+    updates made, with ``interrupted_after_iteration`` = p (`run` after Ctrl-C)."""
     task = task_of(spec.task)
     optimizer = _new_optimizer(task, spec.algorithm, spec.seed, dict(spec.options))
     wanted = set(spec.snapshot_iterations)
@@ -485,6 +488,11 @@ def execute_run(spec: RunSpec,
             snapshots[str(p)] = optimizer.mean
         if on_iteration is not None:
             on_iteration(p, optimizer)
+        if should_stop is not None and p < spec.iterations and should_stop():
+            stopped = p
+            break
+    else:
+        stopped = None
     final_cost = float(optimizer.evaluate_mean())
     history = {k: to_jsonable(v) for k, v in optimizer.history.items()}
     # history["noise_free_cost"][p] is J of the mean iteration p sampled around, i.e. after p
@@ -514,6 +522,8 @@ def execute_run(spec: RunSpec,
         "final_weights": final_weights,
         "snapshots": snapshots,
     }
+    if stopped is not None:
+        record["interrupted_after_iteration"] = stopped
     return to_jsonable(record)
 
 
@@ -928,7 +938,8 @@ def run_experiment(plan: ExperimentPlan, output: str | os.PathLike, workers: int
                    executor: Any = None, retries: int = 1,
                    on_failure: Callable[[dict[str, Any]], None] | None = None,
                    execute: Callable[[RunSpec], dict[str, Any]] | None = None,
-                   command: str | None = None) -> dict[str, Any]:
+                   command: str | None = None,
+                   on_interrupt: Callable[[int], None] | None = None) -> dict[str, Any]:
     """Performs every run of the plan not already stored (with ``resume``), writing each to
     OUTPUT/runs/ as it finishes, then returns the aggregate (see ``aggregate``); it does not
     write results.json (``write_results`` does). First it locks the folder against other
@@ -941,7 +952,8 @@ def run_experiment(plan: ExperimentPlan, output: str | os.PathLike, workers: int
     other runs are finished and stored and ``executors.RunsFailed`` lists the failures.
     on_start(total, already_done) is called once; on_run(record, done, total, reused) after
     each run; on_failure(failure) after each failed attempt. Ctrl-C raises Interrupted after
-    the runs in progress are stored. ``execute`` replaces ``execute_run`` (a test hook).
+    the runs in progress are stored (on_interrupt(n) first, n runs in progress; a second
+    Ctrl-C gives them up). ``execute`` replaces ``execute_run`` (a test hook).
     """
     from pi2kcca import executors
 
@@ -958,7 +970,8 @@ def run_experiment(plan: ExperimentPlan, output: str | os.PathLike, workers: int
                                                           len(specs) or 1)))
         records, failures = executors.perform_runs(
             jobs, executor, resume=resume, retries=retries, execute=execute,
-            on_start=on_start, on_run=on_run, on_failure=on_failure)
+            on_start=on_start, on_run=on_run, on_failure=on_failure,
+            on_interrupt=on_interrupt)
     if failures:
         raise executors.RunsFailed(failures, len(specs))
     return aggregate(plan, records)

@@ -372,7 +372,7 @@ def _random_configs(spaces: dict[str, Any], data: dict[str, Any], check_name):
 def run_sweep(sweep: Sweep, output: str | os.PathLike, executor=None, resume: bool = False,
               retries: int = 1, execute: Callable | None = None,
               on_start=None, on_run=None, on_failure=None,
-              command: str | None = None) -> dict[str, Any]:
+              command: str | None = None, on_interrupt=None) -> dict[str, Any]:
     """Performs the sweep's runs (each stored under OUTPUT/runs/config-NNN/ as it finishes,
     with ``executors.perform_runs``) and returns the content of sweep.json. Failed runs are
     listed in it, and the configurations they belong to are ranked on the runs that finished.
@@ -391,7 +391,8 @@ def run_sweep(sweep: Sweep, output: str | os.PathLike, executor=None, resume: bo
                               command, [sweep.config_id(c) for _, _, c in jobs])
         records, failures = executors.perform_runs(
             pairs, executor, resume=resume, retries=retries, execute=execute,
-            on_start=on_start, on_run=on_run, on_failure=on_failure)
+            on_start=on_start, on_run=on_run, on_failure=on_failure,
+            on_interrupt=on_interrupt)
     return summarise_sweep(sweep, jobs, records, failures)
 
 

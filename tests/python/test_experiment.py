@@ -7,6 +7,7 @@ module; the comparisons are exact (==), since a run depends only on its seed and
 is deterministic.
 """
 
+import contextlib
 import copy
 import csv
 import json
@@ -319,6 +320,83 @@ def test_ctrl_c_keeps_finished_runs_and_resume_completes_them(tmp_path):
     resumed = json.loads((tmp_path / "interrupted" / "results.json").read_text())
     reference = json.loads((tmp_path / "reference" / "results.json").read_text())
     assert comparable(resumed) == comparable(reference)
+
+
+def _start_as_from_a_terminal(*args, **kw):
+    """pi2kcca in a session of its own with SIGINT at its default, as from a terminal (see the
+    test above), so that os.killpg reaches it and its workers as Ctrl-C does."""
+    return subprocess.Popen([sys.executable, "-m", "pi2kcca", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+                            **kw)
+
+
+def test_ctrl_c_on_run_writes_the_run_so_far(tmp_path):
+    # Ctrl-C on a long `run` kept nothing (issue 16, item 15): now it stops after the
+    # iteration in progress and writes what was learned, marked as interrupted.
+    output = tmp_path / "run"
+    process = _start_as_from_a_terminal("run", "scara-two-via", "--iterations", "1000000",
+                                        "--jsonl", "--no-figures", "--output", str(output))
+    for line in process.stdout:
+        event = json.loads(line)
+        if event["event"] == "iteration" and event["iteration"] >= 3:
+            break
+    os.killpg(process.pid, signal.SIGINT)
+    try:
+        stdout, stderr = process.communicate(timeout=120)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    events = [json.loads(line) for line in stdout.splitlines()]
+    assert [e["event"] for e in events][-2:] == ["stopping", "interrupted"] or \
+        events[-1]["event"] == "interrupted", events[-3:]
+    record = json.loads((output / "run.json").read_text())
+    stopped = record["interrupted_after_iteration"]
+    assert stopped >= 3 and stopped == events[-1]["iteration"] and record["iterations"] == 10**6
+    assert len(record["learning_curve"]) == stopped + 1
+    assert len(record["success"]["end_error_curve_mm"]) == stopped + 1
+    assert f"interrupted after iteration {stopped} of 1000000" in stderr
+    # The learned DMP is the mean after those iterations: its cost is the record's final cost.
+    task = pi2kcca.load_task("scara-two-via")
+    dmp = pi2kcca.Dmp.load(str(output / "dmp.json"))
+    assert task.cost.total(dmp.rollout(task.grid)) == pytest.approx(record["final_cost"],
+                                                                    rel=1e-12)
+
+
+def test_ctrl_c_on_reproduce_says_it_waits_and_a_second_one_stops_at_once(tmp_path):
+    # Runs far longer than the test waits (on any machine), so that "at once" is measurable.
+    output = tmp_path / "out"
+    process = _start_as_from_a_terminal(
+        "reproduce", "--tasks", "scara-two-via", "--algorithms", "pi2", "--repeats", "2",
+        "--iterations", "1000000", "--workers", "2", "--output", str(output))
+    try:
+        _interrupt_twice(process, output)
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(process.pid, signal.SIGKILL)  # whatever happened: no runs left behind
+
+
+def _interrupt_twice(process, output):
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (output / "plan.json").exists():
+        time.sleep(0.05)
+    time.sleep(2.0)  # the workers have started their runs
+    os.killpg(process.pid, signal.SIGINT)
+    waiting = ""
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and "waiting for the" not in waiting:
+        waiting += process.stderr.readline()
+    assert "pi2kcca: Ctrl-C: waiting for the 2 runs in progress to finish and be stored; " \
+        "Ctrl-C again stops at once, without them" in waiting, waiting
+    second = time.monotonic()
+    os.killpg(process.pid, signal.SIGINT)
+    _, stderr = process.communicate(timeout=60)
+    assert time.monotonic() - second < 15, "the second Ctrl-C waited for the runs"
+    assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr and "interrupted: 0 of 2 runs finished" in stderr
+    assert not list((output / "runs").rglob("repeat-*.json"))
 
 
 def test_seeds_depend_only_on_the_base_seed_and_the_run():
