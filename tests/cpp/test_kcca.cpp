@@ -470,6 +470,26 @@ TEST(KccaOuterLoop, CollapsedExplorationFallsBackInsteadOfFailing) {
   }
 }
 
+// A 1,000,000-step task's 40,000 time-indexed samples would need ~100 GB per KCCA fit (and
+// PI^2-CMA-KCCA did not finish one iteration in 120 s): refused when the optimiser is made,
+// naming the samples and the remedy. A stride that leaves few samples is accepted.
+TEST(KccaOuterLoop, FitsTooLargeForMemoryAreRefusedUpFront) {
+  pi2kcca::OuterLoopSettings settings;
+  settings.samples = pi2kcca::KccaSamples::kTimeIndexed;
+  try {
+    pi2kcca::KccaOuterLoop loop(3, 10, 10, 1000000, settings);
+    ADD_FAILURE() << "a KCCA fit on 40000 samples was accepted";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("a KCCA fit on 40000 samples (every 25th of 1000000 steps"),
+              std::string::npos) << what;
+    EXPECT_NE(what.find("a larger kcca_time_stride gives fewer) needs 102 GB of buffers"),
+              std::string::npos) << what;
+  }
+  settings.time_stride = 25000;  // 40 samples
+  pi2kcca::KccaOuterLoop fine(3, 10, 10, 1000000, settings);
+}
+
 // More components than a fit's samples can support would make every fit fail and the run
 // explore independently throughout, with only a note per iteration: refused up front, naming
 // the most each sample source allows. N = 201 steps, K_e = 10 elites.

@@ -435,6 +435,20 @@ TEST(Pi2, BadInputIsRejectedAndLeavesTheStateAlone) {
                std::invalid_argument);
   EXPECT_THROW(Optimizer(w0, basis, with([](auto& c) { c.exploration = -1.0; })),
                std::invalid_argument);
+  // An exploration variance above kMaxExploration (1e300 gave J = 2.8e304 without a word),
+  // as lambda_init or on an initial covariance's diagonal; the bound itself is accepted.
+  Optimizer(w0, basis, with([](auto& c) { c.exploration = pi2kcca::kMaxExploration; }));
+  try {
+    Optimizer(w0, basis, with([](auto& c) { c.exploration = 1e300; }));
+    ADD_FAILURE() << "exploration 1e300 was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "exploration (lambda_init) must be in (0, 1e+12] (a variance of the "
+                           "forcing-term weights; the presets use 30 to 3000), got 1e+300");
+  }
+  EXPECT_THROW(Optimizer(w0, basis, with([](auto& c) {
+                 c.initial_covariances = {2e12 * Eigen::MatrixXd::Identity(2, 2)};
+               })),
+               std::invalid_argument);
   EXPECT_THROW(Optimizer(w0, basis, with([](auto& c) { c.covariance_ceiling = 1e-7; })),
                std::invalid_argument);  // below the floor
   EXPECT_THROW(Optimizer(w0, basis, with([](auto& c) { c.covariance_ceiling = NAN; })),

@@ -227,3 +227,28 @@ def test_fit_checks_a_recording_against_the_robot(tmp_path):
     # The default minimum-jerk demonstration is the paper's SCARA movement: it passes.
     out = cli("fit", "--task", "scara-one-via")
     assert out.returncode == 0 and "joints and position limits match" in out.stdout, out.stderr
+
+
+def test_an_absurd_exploration_is_refused_in_both_languages(task):
+    # --exploration 1e300 ran to J = 2.8e304 with exit status 0 (item 11).
+    out = cli("run", "scara-two-via", "--exploration", "1e300", "--iterations", "1")
+    assert "exploration (lambda_init) must be in (0, 1e+12] (a variance of the forcing-term " \
+        "weights; the presets use 30 to 3000), got 1e+300" in one_line_error(out)
+    with pytest.raises(ValueError, match=r"must be in \(0, 1e\+12\]"):
+        pi2kcca.Optimizer(task.dmp, task.cost, exploration=1e13)
+    pi2kcca.Optimizer(task.dmp, task.cost, exploration=1e12)  # the bound itself is accepted
+    with pytest.raises(ValueError, match=r"has a variance of 2e\+12 on its diagonal"):
+        pi2kcca.Optimizer(task.dmp, task.cost,
+                          initial_covariances=np.stack([2e12 * np.eye(task.dmp.n_basis)] * 3))
+
+
+def test_a_kcca_fit_beyond_memory_is_refused_at_once():
+    # A 1,000,000-step task: PI^2-CMA-KCCA did not finish one iteration in 120 s (item 9),
+    # since its KCCA fits would have 40,001 time-indexed samples (~100 GB each).
+    text = pi2kcca.preset_toml("scara-two-via").replace("duration = 5.0", "duration = 10000.0")
+    big = pi2kcca.Task.from_toml(text.replace('name = "scara-two-via"', 'name = "big"'))
+    assert big.grid.n_steps == 1_000_001
+    with pytest.raises(ValueError, match=r"a KCCA fit on 40001 samples \(every 25th of 1000001 "
+                       r"steps .*a larger kcca_time_stride gives fewer\) needs 102 GB"):
+        pi2kcca.Optimizer(big.dmp, big.cost, algorithm="pi2_cma_kcca")
+    pi2kcca.Optimizer(big.dmp, big.cost, algorithm="pi2_cma_kcca", kcca_time_stride=50_000)

@@ -62,6 +62,15 @@ KccaOuterLoop::KccaOuterLoop(int n_dofs, int n_basis, int n_elites, int n_steps,
           " needs at least ", settings.kcca.n_components + 1, " samples per KCCA fit, but the "
           "outer loop fits on at most ", most, ": ", source, "; use at most ", most - 1,
           ", or 0 for all the data support");
+  // A fit holds about eight n x n matrices for n samples (the kernel matrices, raw and
+  // centred, and their eigendecompositions; kcca.cpp): refuse what cannot fit in memory
+  // before the first iteration (a 1,000,000-step task has 40,000 time-indexed samples).
+  const double n = most;
+  require_workspace(64.0 * n * n,
+                    "a KCCA fit on " + std::to_string(most) + " samples (" + source +
+                        (settings.samples == KccaSamples::kTimeIndexed
+                             ? "; a larger kcca_time_stride gives fewer)"
+                             : "; fewer elites or buffer iterations give fewer)"));
   // Validates the kernel and regularisation now rather than at the first fit.
   fits_.assign(n_dofs - 1, Kcca(settings.kcca));
   workspaces_.resize(n_dofs - 1);

@@ -32,8 +32,9 @@ OptimizerConfig validated(OptimizerConfig config) {
           "n_elites (K_e) must be in [1, K = ", config.n_rollouts, "] (0 for K), got ",
           config.n_elites);
   require_finite(config.exploration, "exploration (lambda_init)");
-  require(config.exploration > 0.0, "exploration (lambda_init) must be > 0, got ",
-          config.exploration);
+  require(config.exploration > 0.0 && config.exploration <= kMaxExploration,
+          "exploration (lambda_init) must be in (0, ", kMaxExploration, "] (a variance of the "
+          "forcing-term weights; the presets use 30 to 3000), got ", config.exploration);
   require(config.covariance_learning_rate > 0.0 && config.covariance_learning_rate <= 1.0,
           "covariance_learning_rate must be in (0, 1], got ", config.covariance_learning_rate);
   require_finite(config.covariance_floor, "covariance_floor");
@@ -118,6 +119,9 @@ void Optimizer::initialise(const Eigen::MatrixXd& initial_weights) {
     require_finite(c, name);
     require((c - c.transpose()).cwiseAbs().maxCoeff() <= 1e-12 * c.cwiseAbs().maxCoeff(), name,
             " must be symmetric");
+    require(c.diagonal().maxCoeff() <= kMaxExploration, name, " has a variance of ",
+            c.diagonal().maxCoeff(), " on its diagonal; at most ", kMaxExploration,
+            " is accepted (as for exploration)");
     factors_.emplace_back(c);
     require(factors_.back().info() == Eigen::Success &&
                 Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(c).eigenvalues().minCoeff() > 0,

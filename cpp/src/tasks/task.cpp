@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "pi2kcca/common/files.hpp"
+#include "pi2kcca/pi2/optimizer.hpp"
 #include "pi2kcca/robots/kinematics_solver.hpp"
 
 namespace pi2kcca {
@@ -195,8 +196,10 @@ Task::Parts Task::build(const TaskConfig& config) {
                                            config.task_weights);
   };
   std::shared_ptr<const Cost> cost = in_context(source, "[cost]", make_cost);
-  require(config.iterations >= 1 && config.repeats >= 1 && config.exploration > 0.0, source,
-          ": [learning] needs iterations >= 1, repeats >= 1 and exploration > 0");
+  require(config.iterations >= 1 && config.repeats >= 1 && config.exploration > 0.0 &&
+              config.exploration <= kMaxExploration,
+          source, ": [learning] needs iterations >= 1, repeats >= 1 and exploration in (0, ",
+          kMaxExploration, "]");
 
   return Task::Parts{config,
                      std::move(robot),

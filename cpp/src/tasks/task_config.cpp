@@ -16,6 +16,7 @@
 
 #include "pi2kcca/common/checks.hpp"
 #include "pi2kcca/common/time_grid.hpp"
+#include "pi2kcca/pi2/optimizer.hpp"
 #include "pi2kcca/robots/robot_model.hpp"
 
 namespace pi2kcca {
@@ -509,8 +510,9 @@ TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
     config.exploration = s.number("exploration",
                                   "lambda_init, the initial exploration covariance per basis "
                                   "function");
-    if (config.exploration <= 0.0)
-      s.fail_at(s.node("exploration"), "[learning] exploration must be > 0, got ",
+    if (!(config.exploration > 0.0 && config.exploration <= kMaxExploration))
+      s.fail_at(s.node("exploration"), "[learning] exploration must be in (0, ",
+                kMaxExploration, "] (a variance of the forcing-term weights), got ",
                 config.exploration);
   }
   return config;

@@ -29,6 +29,12 @@ enum class Algorithm { kPi2, kPi2Cma, kPi2Kcca, kPi2CmaKcca };
 std::string algorithm_name(Algorithm algorithm);
 Algorithm parse_algorithm(const std::string& name);
 
+/// The largest exploration variance accepted (lambda_init, and each variance of an initial
+/// covariance): a standard deviation of 1e6 on the forcing-term weights, far beyond any
+/// movement a joint can make (the presets use 30 to 3000). Larger values gave costs near the
+/// overflow of a double (J = 2.8e304 at 1e300) without a word.
+constexpr double kMaxExploration = 1e12;
+
 struct OptimizerConfig {
   Algorithm algorithm = Algorithm::kPi2Cma;
   int n_rollouts = 10;   ///< K roll-outs per iteration
