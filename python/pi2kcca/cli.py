@@ -448,6 +448,12 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
     workers = args.workers or os.cpu_count() or 1
     command = "pi2kcca " + " ".join(shlex.quote(a) for a in argv)
     executor = _executor(args, len(plan.runs()))
+    n_rollouts = plan.options.get("n_rollouts", pi2kcca.OptimizerConfig().n_rollouts)
+    for source in plan.tasks:
+        big = experiment.large_task_note(experiment.task_of(source), n_rollouts,
+                                         len(plan.algorithms))
+        if big:
+            print(f"pi2kcca: note: {big}", file=sys.stderr)
     started = time.perf_counter()
     bar = None
 
@@ -654,6 +660,10 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     folder_name = source.name + ("-edited" if differences else "")
     output = Path(args.output or f"results/run-{folder_name}-{args.algorithm}")
     experiment.check_output_dir(output)
+    big = experiment.large_task_note(task, options.get("n_rollouts", pi2kcca.OptimizerConfig()
+                                                       .n_rollouts))
+    if big:
+        print(f"pi2kcca: note: {big}", file=sys.stderr)
     if differences:
         print(f"pi2kcca: note: {source.origin} is named '{source.name}' like the preset but "
               f"differs from it in {', '.join(differences)}: it is a task of its own, not the "

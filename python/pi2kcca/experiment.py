@@ -527,6 +527,29 @@ def execute_run(spec: RunSpec,
     return to_jsonable(record)
 
 
+# Above this many time steps a task's runs and files are large enough to say so up front (the
+# presets have 301 to 501).
+LARGE_TASK_STEPS = 100_000
+# Bytes per value of trajectory.csv plus trajectory.json, measured on a 1,000,001-step SCARA
+# movement (151 MB + 232 MB for 10 values per step).
+_TRAJECTORY_BYTES_PER_VALUE = 38
+
+
+def large_task_note(task, n_rollouts: int, trajectories: int = 1) -> str | None:
+    """For a task of more than LARGE_TASK_STEPS steps: what its runs will take, so that a long
+    wait or a large file does not come without a word; None for a smaller task.
+    ``trajectories`` is how many learned movements will be written (trajectory.csv and .json)."""
+    n = task.grid.n_steps
+    if n <= LARGE_TASK_STEPS:
+        return None
+    mb = n * (1 + 3 * task.n_joints) * _TRAJECTORY_BYTES_PER_VALUE * trajectories / 1e6
+    files = "trajectory.csv and trajectory.json" + (f" ({trajectories} of each)"
+                                                     if trajectories > 1 else "")
+    return (f"{task.name} has {n} time steps (the presets have 301 to 501): every iteration "
+            f"integrates {n_rollouts} roll-outs of them, and {files} will take about "
+            f"{mb:.0f} MB and minutes to write")
+
+
 def tolerances_of(task) -> dict[str, float]:
     """A task's success tolerances as plain values (run records, results.json, events)."""
     t = task.tolerances

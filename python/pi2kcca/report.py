@@ -168,25 +168,30 @@ def export_policy(task, weights, directory: str | os.PathLike, meta: dict[str, A
     times = np.asarray(trajectory.times)
     pos, vel, acc = (np.asarray(a) for a in (trajectory.positions, trajectory.velocities,
                                              trajectory.accelerations))
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(["time"] + [f"{n}_position" for n in names] +
-                    [f"{n}_velocity" for n in names] + [f"{n}_acceleration" for n in names])
-    for i in range(len(times)):
-        writer.writerow([repr(float(times[i]))] + [repr(float(v)) for v in pos[i]] +
-                        [repr(float(v)) for v in vel[i]] + [repr(float(v)) for v in acc[i]])
-    experiment.write_text_atomic(directory / "trajectory.csv", buffer.getvalue())
+    # One list of Python floats per row, joined by hand: the shortest repr that reads back
+    # exactly, as csv.writer would write it, in about half the time (a 1,000,000-step
+    # movement took over a minute).
+    rows = np.column_stack([times, pos, vel, acc]).tolist()
+    header = ",".join(["time"] + [f"{n}_position" for n in names] +
+                      [f"{n}_velocity" for n in names] + [f"{n}_acceleration" for n in names])
+    experiment.write_text_atomic(directory / "trajectory.csv", "\n".join(
+        [header] + [",".join(map(repr, row)) for row in rows]) + "\n")
     types = list(getattr(task.chain, "joint_types", ["revolute"] * len(names)))
+    D = len(names)
     document = {
-        "format": "pi2kcca.trajectory", "format_version": 1, **meta,
+        "format": "pi2kcca.trajectory", "format_version": 1, **experiment.to_jsonable(meta),
         "joint_names": names,
         "units": {n: ("m" if t == "prismatic" else "rad") for n, t in zip(names, types)},
         "time_unit": "s",
-        "points": [{"time_from_start": float(times[i]), "positions": pos[i].tolist(),
-                    "velocities": vel[i].tolist(), "accelerations": acc[i].tolist()}
-                   for i in range(len(times))],
+        "points": [{"time_from_start": row[0], "positions": row[1:1 + D],
+                    "velocities": row[1 + D:1 + 2 * D], "accelerations": row[1 + 2 * D:]}
+                   for row in rows],
     }
-    experiment.write_json_atomic(directory / "trajectory.json", experiment.to_jsonable(document))
+    # The points are plain floats already; only a non-finite value (JSON has none) needs
+    # to_jsonable's walk over the whole document.
+    finite = all(np.isfinite(a).all() for a in (times, pos, vel, acc))
+    experiment.write_json_atomic(directory / "trajectory.json",
+                                 document if finite else experiment.to_jsonable(document))
 
 
 def write_learned(results: dict[str, Any], output: str | os.PathLike) -> list[Path]:

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import pi2kcca
+from pi2kcca import experiment
 
 
 def cli(*args, timeout=300):
@@ -252,3 +253,24 @@ def test_a_kcca_fit_beyond_memory_is_refused_at_once():
                        r"steps .*a larger kcca_time_stride gives fewer\) needs 102 GB"):
         pi2kcca.Optimizer(big.dmp, big.cost, algorithm="pi2_cma_kcca")
     pi2kcca.Optimizer(big.dmp, big.cost, algorithm="pi2_cma_kcca", kcca_time_stride=50_000)
+
+
+def test_a_large_task_is_announced_before_it_runs(tmp_path):
+    # A 1,000,000-step task ran for minutes and wrote 380 MB without a word (item 9).
+    text = pi2kcca.preset_toml("scara-two-via").replace("duration = 5.0", "duration = 2000.0")
+    path = tmp_path / "long.toml"
+    path.write_text(text.replace('name = "scara-two-via"', 'name = "long"'))
+    task = pi2kcca.load_task(str(path))
+    note = experiment.large_task_note(task, 10)
+    assert note == ("long has 200001 time steps (the presets have 301 to 501): every iteration "
+                    "integrates 10 roll-outs of them, and trajectory.csv and trajectory.json "
+                    "will take about 76 MB and minutes to write")
+    assert experiment.large_task_note(pi2kcca.load_task("sawyer-one-via"), 10) is None
+    out = cli("run", str(path), "--algorithm", "pi2", "--iterations", "1", "--no-figures",
+              "--output", str(tmp_path / "run"))
+    assert out.returncode == 0, out.stderr
+    assert out.stderr.startswith("pi2kcca: note: long has 200001 time steps"), out.stderr
+    # The estimate is of the order of what is written.
+    written = sum((tmp_path / "run" / f).stat().st_size
+                  for f in ("trajectory.csv", "trajectory.json"))
+    assert 0.8 < written / 76e6 < 1.25, written
