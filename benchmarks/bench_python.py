@@ -64,6 +64,17 @@ def main():
         step = pi2kcca.Optimizer(dmp, cost, algorithm=algorithm, exploration=300.0)
         report(f"Python Optimizer.step {algorithm}", measure(step.step, 50))
 
+    # Reading a roll-out's buffers (issue 16, item 22: goal each <= 1.5x a numpy copy of the
+    # same (K, N, D) data), interleaved with that copy so that both see the same load.
+    roller.run(rng.normal(0, 20, size=(10, 3, 10)))
+    reference = np.ascontiguousarray(roller.positions)
+    copies = measure(reference.copy, 500)
+    report("numpy copy of a (10, 501, 3) array", copies)
+    for name in ("positions", "velocities", "accelerations", "forcing"):
+        figure = measure(lambda: getattr(roller, name), 500)
+        report(f"Python DmpRollout.{name} K=10 D=3 N=501", figure)
+        print(f"{'':<52} {figure[0] / copies[0]:10.2f} x the numpy copy (goal <= 1.5)")
+
     # Success tracking and the mean's cost, once per iteration of every run (experiment.py):
     # against the step above, what following a run in millimetres costs.
     task = pi2kcca.load_task("scara-two-via-task")

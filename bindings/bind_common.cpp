@@ -58,14 +58,42 @@ RowMatrixXd to_matrix(const py::handle& obj, const std::string& name, py::ssize_
   return Eigen::Map<const RowMatrixXd>(array.data(), array.shape(0), array.shape(1));
 }
 
+namespace {
+
+// Row n of the buffer holds roll-outs 0..K-1 side by side, the D values of roll-out k at
+// n W + k D (W >= K D, the buffer's width); the output holds roll-out k's N rows of D in turn
+// and is written in order (the buffer, a few hundred kB, stays in cache). D is a template parameter where it is small, so that each
+// D-value move is a few instructions rather than a call to memmove (4 ns each: with them the
+// copy took 3-4x a numpy copy of the same data).
+template <int D>
+void copy_batch(const double* src, py::ssize_t width, py::ssize_t steps, int batch_size,
+                int n_dofs, double* dst) {
+  const int dofs = D > 0 ? D : n_dofs;
+  for (int k = 0; k < batch_size; ++k) {
+    const double* row = src + static_cast<py::ssize_t>(k) * dofs;
+    for (py::ssize_t n = 0; n < steps; ++n, row += width, dst += dofs)
+      for (int d = 0; d < dofs; ++d) dst[d] = row[d];
+  }
+}
+
+}  // namespace
+
 py::array_t<double> batch_to_numpy(const RowMatrixXd& buffer, int batch_size, int n_dofs) {
-  const py::ssize_t steps = buffer.rows();
+  const py::ssize_t steps = buffer.rows(), width = buffer.cols();
   py::array_t<double> out({static_cast<py::ssize_t>(batch_size), steps,
                            static_cast<py::ssize_t>(n_dofs)});
   double* dst = out.mutable_data();
-  for (int k = 0; k < batch_size; ++k)
-    for (py::ssize_t n = 0; n < steps; ++n)
-      for (int d = 0; d < n_dofs; ++d) *dst++ = buffer(n, k * n_dofs + d);
+  const double* src = buffer.data();
+  switch (n_dofs) {
+    case 1: copy_batch<1>(src, width, steps, batch_size, n_dofs, dst); break;
+    case 2: copy_batch<2>(src, width, steps, batch_size, n_dofs, dst); break;
+    case 3: copy_batch<3>(src, width, steps, batch_size, n_dofs, dst); break;
+    case 4: copy_batch<4>(src, width, steps, batch_size, n_dofs, dst); break;
+    case 5: copy_batch<5>(src, width, steps, batch_size, n_dofs, dst); break;
+    case 6: copy_batch<6>(src, width, steps, batch_size, n_dofs, dst); break;
+    case 7: copy_batch<7>(src, width, steps, batch_size, n_dofs, dst); break;
+    default: copy_batch<0>(src, width, steps, batch_size, n_dofs, dst); break;
+  }
   return out;
 }
 

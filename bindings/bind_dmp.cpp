@@ -154,25 +154,23 @@ void bind_dmp(py::module_& m) {
       .def_property_readonly("n_dofs", &DmpRollout::n_dofs)
       .def_property_readonly("n_basis", &DmpRollout::n_basis)
       .def_property_readonly("n_steps", &DmpRollout::n_steps)
+      // Copied straight from the roll-out's buffer under its lock, in one pass: an
+      // intermediate copy made these getters 5x a numpy copy of the same data (issue 16).
       .def_property_readonly("positions", [](SharedRollout& r) {
-        return batch_to_numpy(
-            locked(r, [](DmpRollout& x) -> RowMatrixXd { return x.positions(); }),
-            r.batch_size(), r.n_dofs());
+        return locked(r, [](DmpRollout& x) { return batch_to_numpy(x.positions(), x.batch_size(),
+                                                                   x.n_dofs()); });
       }, "(K, N, D)")
       .def_property_readonly("velocities", [](SharedRollout& r) {
-        return batch_to_numpy(
-            locked(r, [](DmpRollout& x) -> RowMatrixXd { return x.velocities(); }),
-            r.batch_size(), r.n_dofs());
+        return locked(r, [](DmpRollout& x) { return batch_to_numpy(x.velocities(),
+                                                                   x.batch_size(), x.n_dofs()); });
       }, "(K, N, D)")
       .def_property_readonly("accelerations", [](SharedRollout& r) {
-        return batch_to_numpy(
-            locked(r, [](DmpRollout& x) -> RowMatrixXd { return x.accelerations(); }),
-            r.batch_size(), r.n_dofs());
+        return locked(r, [](DmpRollout& x) { return batch_to_numpy(x.accelerations(),
+                                                                   x.batch_size(), x.n_dofs()); });
       }, "(K, N, D)")
       .def_property_readonly("forcing", [](SharedRollout& r) {
-        return batch_to_numpy(
-            locked(r, [](DmpRollout& x) -> RowMatrixXd { return x.forcing(); }),
-            r.batch_size(), r.n_dofs());
+        return locked(r, [](DmpRollout& x) { return batch_to_numpy(x.forcing(), x.batch_size(),
+                                                                   x.n_dofs()); });
       }, "a_f (K, N, D)");
 
   py::class_<Demonstration>(m, "Demonstration", "A demonstrated movement on a grid; (N, D).")

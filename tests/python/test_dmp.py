@@ -100,18 +100,22 @@ def test_rollout_agrees_with_an_independent_numpy_integration():
     assert np.max(np.abs(ours - reference)) < 1e-5 * np.ptp(reference, axis=0).max()
 
 
-def test_batched_rollout_matches_single_rollouts():
+@pytest.mark.parametrize("dofs", [1, 3, 8])  # the getters' copy is specialised up to 7 joints
+def test_batched_rollout_matches_single_rollouts(dofs):
     rng = np.random.default_rng(1)
-    dmp = pi2kcca.Dmp([0.0, 0.1, 0.2], [0.7, 1.2, 0.2], 5.0)
+    dmp = pi2kcca.Dmp(np.linspace(0.0, 0.2, dofs), np.linspace(0.7, 0.2, dofs), 5.0)
     grid = pi2kcca.TimeGrid(5.0, 0.01)
     roller = pi2kcca.DmpRollout(dmp, grid, 4)
-    weights = rng.normal(0.0, 30.0, size=(4, 3, 10))
+    weights = rng.normal(0.0, 30.0, size=(4, dofs, 10))
     roller.run(weights)
-    assert roller.positions.shape == (4, 501, 3)
+    assert roller.positions.shape == (4, 501, dofs)
     for k in range(4):
         single = dmp.rollout(grid, weights[k])
-        np.testing.assert_allclose(roller.positions[k], single.positions, rtol=0, atol=1e-13)
-        np.testing.assert_allclose(roller.forcing[k], single.forcing, rtol=0, atol=1e-13)
+        for name in ("positions", "velocities", "accelerations", "forcing"):
+            np.testing.assert_allclose(getattr(roller, name)[k], getattr(single, name), rtol=0,
+                                       atol=1e-13, err_msg=name)
+    if dofs != 3:
+        return
     # Non-contiguous and Fortran-ordered input is read by value, not by memory layout.
     roller.run(np.asfortranarray(weights))
     np.testing.assert_allclose(roller.positions[2], dmp.rollout(grid, weights[2]).positions,
