@@ -64,6 +64,20 @@ def main():
         step = pi2kcca.Optimizer(dmp, cost, algorithm=algorithm, exploration=300.0)
         report(f"Python Optimizer.step {algorithm}", measure(step.step, 50))
 
+    # PI^2-CMA against PI^2 as the basis grows (issue 16, item 20: goal <= 3x at M = 100),
+    # interleaved per M so that both see the same load.
+    scara = pi2kcca.load_task("scara-two-via")
+    for m in (10, 50, 100):
+        wide = pi2kcca.fit_dmp(pi2kcca.minimum_jerk(scara.start_q, scara.end_q, scara.grid),
+                               n_basis=m)
+        steps = {a: pi2kcca.Optimizer(wide, scara.cost, algorithm=a, exploration=300.0)
+                 for a in ("pi2", "pi2_cma")}
+        figures = {a: measure(steps[a].step, 20, 11) for a in steps}
+        for a, figure in figures.items():
+            report(f"Python Optimizer.step {a} M={m} (scara-two-via)", figure)
+        print(f"{'':<52} {figures['pi2_cma'][0] / figures['pi2'][0]:10.2f} x PI^2's step"
+              + (" (goal <= 3)" if m == 100 else ""))
+
     # Reading a roll-out's buffers (issue 16, item 22: goal each <= 1.5x a numpy copy of the
     # same (K, N, D) data), interleaved with that copy so that both see the same load.
     roller.run(rng.normal(0, 20, size=(10, 3, 10)))

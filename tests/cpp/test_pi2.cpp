@@ -248,6 +248,44 @@ TEST(Checks, AllFiniteFindsEveryNonFiniteEntryAtEveryPosition) {
   EXPECT_NO_THROW(pi2kcca::require_finite(costs.leftCols(1), "costs"));
 }
 
+// With fewer elites than basis functions (K_e < M), Sigma_new has rank <= K_e and its floored
+// form comes from the low-rank factor, O(M^2 K_e), instead of an M x M eigendecomposition:
+// the same matrix, exactly symmetric, whichever eigenvalues the floor lifts.
+TEST(Cma, LowRankFlooringMatchesTheFullEigendecomposition) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> normal;
+  const int M = 30, N = 40, D = 2;
+  RowMatrixXd basis(N, M);
+  for (int i = 0; i < basis.size(); ++i) basis.data()[i] = std::abs(normal(rng));
+  for (int elites : {1, 5, 12}) {
+    OptimizerConfig c;
+    c.algorithm = Algorithm::kPi2Cma;
+    c.n_rollouts = 12;
+    c.n_elites = elites;
+    c.exploration = 2.0;
+    Optimizer o(Eigen::MatrixXd::Zero(D, M), basis, c);
+    o.ask();
+    RowMatrixXd costs(c.n_rollouts, N);
+    for (int i = 0; i < costs.size(); ++i) costs.data()[i] = std::abs(normal(rng));
+    o.tell(costs);
+    for (double floor : {1e-6, 0.5, 3.0}) {  // none, some or all of the K_e lifted
+      for (int d = 0; d < D; ++d) {
+        Eigen::MatrixXd low(M, M), full(M, M);
+        pi2kcca::CovarianceUpdate(M, N, elites)
+            .compute(o.last_update(), o.exploration(), false, d, floor,
+                     pi2kcca::CovarianceSamples::kExploration, low);
+        pi2kcca::CovarianceUpdate(M, N).compute(o.last_update(), o.exploration(), false, d,
+                                                floor, pi2kcca::CovarianceSamples::kExploration,
+                                                full);
+        EXPECT_LT((low - full).norm(), 1e-12 * full.norm()) << elites << " " << floor;
+        EXPECT_EQ(low, low.transpose());
+        const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> spectrum(low);
+        EXPECT_GT(spectrum.eigenvalues().minCoeff(), floor - 1e-12 * full.norm());
+      }
+    }
+  }
+}
+
 TEST(Cma, LimitEigenvaluesMatchesAnIndependentClamp) {
   // Random symmetric matrices whose spectra straddle, sit inside or sit outside [floor,
   // ceiling]; the result must be V clamp(L) V^T from Eigen's solver, in every shortcut.

@@ -7,10 +7,45 @@
 
 namespace pi2kcca {
 
-CovarianceUpdate::CovarianceUpdate(int n_basis, int n_steps)
+CovarianceUpdate::CovarianceUpdate(int n_basis, int n_steps, int n_elites)
     : step_weight_(n_steps), shifted_(n_basis, n_basis),
       bounds_check_(n_basis), eigen_(n_basis), eigenvalues_(n_basis),
-      scaled_vectors_(n_basis, n_basis) {}
+      scaled_vectors_(n_basis, n_basis) {
+  if (n_elites > 0 && n_elites < n_basis) {
+    factor_.resize(n_basis, n_elites);
+    gram_.resize(n_elites, n_elites);
+    projected_.resize(n_basis, n_elites);
+    small_eigen_ = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(n_elites);
+    coefficients_.resize(n_elites);
+  }
+}
+
+// Sigma_new = sum_e a_e eps_e eps_e^T = B B^T with B = [sqrt(a_e) eps_e] (M x K_e) has rank at
+// most K_e < M, so the floor always binds, and limit_eigenvalues would decompose the whole
+// M x M matrix every iteration (O(M^3): at M = 100 a PI^2-CMA step cost 11x PI^2's). Its
+// eigenvalues are instead those of B^T B = V diag(s) V^T (K_e x K_e) on the unit vectors
+// B v_j / sqrt(s_j), and 0 on their complement. Flooring them gives, exactly,
+//   floor I + sum_j max(s_j - floor, 0) / s_j (B v_j) (B v_j)^T,
+// O(M^2 K_e), with no division by a vanishing s_j (its coefficient is 0).
+void CovarianceUpdate::floored_low_rank(const Pi2Update& update,
+                                        const Eigen::Ref<const Eigen::MatrixXd>& noise, int d,
+                                        double floor, Eigen::MatrixXd& covariance) {
+  const int D = update.n_dofs(), elites = update.n_elites();
+  for (int e = 0; e < elites; ++e)
+    factor_.col(e) = std::sqrt(update.averaged_probabilities()[e]) *
+                     noise.col(update.elites()[e] * D + d);
+  gram_.noalias() = factor_.transpose() * factor_;
+  small_eigen_.compute(gram_);
+  const Eigen::VectorXd& s = small_eigen_.eigenvalues();
+  for (int j = 0; j < elites; ++j) coefficients_[j] = s[j] > floor ? (s[j] - floor) / s[j] : 0.0;
+  projected_.noalias() = factor_ * small_eigen_.eigenvectors();
+  factor_.noalias() = projected_ * coefficients_.asDiagonal();
+  covariance.noalias() = factor_ * projected_.transpose();
+  covariance.diagonal().array() += floor;
+  for (Eigen::Index c = 0; c < covariance.cols(); ++c)  // exact symmetry, without a temporary
+    for (Eigen::Index r = c + 1; r < covariance.rows(); ++r)
+      covariance(r, c) = covariance(c, r) = 0.5 * (covariance(r, c) + covariance(c, r));
+}
 
 void CovarianceUpdate::compute(const Pi2Update& update,
                                const Eigen::Ref<const Eigen::MatrixXd>& noise, bool time_varying,
@@ -40,8 +75,13 @@ void CovarianceUpdate::compute(const Pi2Update& update,
   } else if (!time_varying) {
     // eps does not depend on i, so Eq. (7) of Eq. (6) is sum_e (sum_i w_i P_{e,i}) eps eps^T,
     // lower triangle; a plain loop, as Eigen's rankUpdate computes it ((a eps_c) eps_r), at a
-    // fraction of its call overhead for M = 10.
+    // fraction of its call overhead for M = 10. With fewer elites than basis functions, the
+    // floored matrix comes from its low-rank factor instead (floored_low_rank).
     const int M = static_cast<int>(covariance.rows());
+    if (elites == factor_.cols() && elites < M) {
+      floored_low_rank(update, noise, d, min_eigenvalue, covariance);
+      return;
+    }
     for (int e = 0; e < elites; ++e) {
       const double* eps = noise.col(update.elites()[e] * D + d).data();
       const double a = update.averaged_probabilities()[e];

@@ -74,7 +74,8 @@ Optimizer::Optimizer(const Dmp& dmp, const Cost& cost, const OptimizerConfig& co
       time_varying_(config.time_varying_noise),
       update_(dmp.basis_matrix(cost.grid()), dmp.n_dofs(), config_.n_rollouts, config_.n_elites,
               config_.softmax, config_.control_cost),
-      covariance_update_(dmp.n_basis(), cost.n_steps()), random_(config.seed) {
+      covariance_update_(dmp.n_basis(), cost.n_steps(), config_.n_elites),
+      random_(config.seed) {
   require(cost.n_dofs() == dmp.n_dofs(), "the cost has ", cost.n_dofs(), " joints, the DMP ",
           dmp.n_dofs());
   const int K = config.n_rollouts, D = dmp.n_dofs(), M = dmp.n_basis(), N = cost.n_steps();
@@ -93,7 +94,8 @@ Optimizer::Optimizer(const Eigen::MatrixXd& initial_weights, const RowMatrixXd& 
       time_varying_(config.time_varying_noise),
       update_(basis, static_cast<int>(initial_weights.rows()), config_.n_rollouts,
               config_.n_elites, config_.softmax, config_.control_cost),
-      covariance_update_(static_cast<int>(basis.cols()), static_cast<int>(basis.rows())),
+      covariance_update_(static_cast<int>(basis.cols()), static_cast<int>(basis.rows()),
+                         config_.n_elites),
       random_(config.seed) {
   require(initial_weights.cols() == basis.cols(), "initial weights have ",
           initial_weights.cols(), " basis functions, the basis matrix ", basis.cols());

@@ -25,7 +25,9 @@ enum class CovarianceSamples {
 
 class CovarianceUpdate {
  public:
-  CovarianceUpdate(int n_basis, int n_steps);
+  /// n_elites (K_e, optional): with 0 < K_e < n_basis, the workspace of the low-rank path of
+  /// compute(), used when the update has that many elites.
+  CovarianceUpdate(int n_basis, int n_steps, int n_elites = 0);
 
   /// Sigma_d of Eqs. (6)-(7) for joint d from the last PI^2 update's probabilities and the same
   /// noise columns it used; eigenvalues floored at min_eigenvalue (> 0). Allocates nothing.
@@ -52,6 +54,14 @@ class CovarianceUpdate {
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen_;
   Eigen::VectorXd eigenvalues_;
   Eigen::MatrixXd scaled_vectors_;
+  // The low-rank path (K_e < M, noise constant over a roll-out): B (M x K_e), B^T B and its
+  // eigendecomposition, B V, and the coefficients of B V's columns.
+  Eigen::MatrixXd factor_, gram_, projected_;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> small_eigen_;
+  Eigen::VectorXd coefficients_;
+
+  void floored_low_rank(const Pi2Update& update, const Eigen::Ref<const Eigen::MatrixXd>& noise,
+                        int d, double floor, Eigen::MatrixXd& covariance);
 };
 
 /// Raises the eigenvalues of a symmetric matrix to at least `floor` (> 0); symmetrises the
