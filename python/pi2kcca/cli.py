@@ -388,7 +388,7 @@ def _on_interrupt(out: _Output, bar, in_progress: int) -> None:
     if in_progress == 0 or out.jsonl:
         return
     line = (f"pi2kcca: Ctrl-C: waiting for the {in_progress} run"
-            f"{'s' if in_progress > 1 else ''} in progress to finish and be stored; Ctrl-C "
+            f"{'s' if in_progress > 1 else ''} under way to finish and be stored; Ctrl-C "
             "again stops at once, without them")
     if bar is not None:
         bar.write(line, file=sys.stderr)

@@ -175,7 +175,8 @@ class LocalExecutor:
             return index, "error", (f"{type(error).__name__}: {error}", "")
 
     def in_progress(self) -> int:
-        """How many runs the workers are performing now (those stop() waits for)."""
+        """How many runs stop() will wait for: those the workers perform now and those already
+        handed to them (Python's pool queues a few beyond its workers, and runs them too)."""
         return sum(f.running() for f in self._futures)
 
     def stop(self) -> list[Outcome]:

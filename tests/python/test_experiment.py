@@ -305,7 +305,9 @@ def test_ctrl_c_keeps_finished_runs_and_resume_completes_them(tmp_path):
     _, stderr = process.communicate(timeout=60)
     assert process.returncode == 130, stderr
     message = [line for line in stderr.splitlines() if line.startswith("pi2kcca:")]
-    assert len(message) == 1 and "interrupted" in message[0] and "--resume" in message[0]
+    # What it waits for, then what it kept.
+    assert len(message) == 2 and "Ctrl-C: waiting for the" in message[0], message
+    assert "interrupted" in message[1] and "--resume" in message[1]
     assert "Traceback" not in stderr
     finished = sorted(runs.rglob("*.json"))
     assert 2 <= len(finished) < 16, "the interruption came too late to test anything"
@@ -388,7 +390,7 @@ def _interrupt_twice(process, output):
     deadline = time.monotonic() + 30
     while time.monotonic() < deadline and "waiting for the" not in waiting:
         waiting += process.stderr.readline()
-    assert "pi2kcca: Ctrl-C: waiting for the 2 runs in progress to finish and be stored; " \
+    assert "pi2kcca: Ctrl-C: waiting for the 2 runs under way to finish and be stored; " \
         "Ctrl-C again stops at once, without them" in waiting, waiting
     second = time.monotonic()
     os.killpg(process.pid, signal.SIGINT)
