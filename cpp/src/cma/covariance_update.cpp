@@ -7,18 +7,26 @@
 
 namespace pi2kcca {
 
+namespace {
+
+// The number of elites the low-rank path's workspace is for: K_e if 0 < K_e < M, else none.
+int low_rank_size(int n_basis, int n_elites) {
+  return n_elites > 0 && n_elites < n_basis ? n_elites : 0;
+}
+
+}  // namespace
+
+// The solvers are sized in place: Eigen's SelfAdjointEigenSolver(size) leaves its status
+// unset, and assigning such a solver reads it (UBSan: "not a valid value for ComputationInfo").
 CovarianceUpdate::CovarianceUpdate(int n_basis, int n_steps, int n_elites)
     : step_weight_(n_steps), shifted_(n_basis, n_basis),
       bounds_check_(n_basis), eigen_(n_basis), eigenvalues_(n_basis),
-      scaled_vectors_(n_basis, n_basis) {
-  if (n_elites > 0 && n_elites < n_basis) {
-    factor_.resize(n_basis, n_elites);
-    gram_.resize(n_elites, n_elites);
-    projected_.resize(n_basis, n_elites);
-    small_eigen_ = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(n_elites);
-    coefficients_.resize(n_elites);
-  }
-}
+      scaled_vectors_(n_basis, n_basis),
+      factor_(n_basis, low_rank_size(n_basis, n_elites)),
+      gram_(low_rank_size(n_basis, n_elites), low_rank_size(n_basis, n_elites)),
+      projected_(n_basis, low_rank_size(n_basis, n_elites)),
+      small_eigen_(low_rank_size(n_basis, n_elites)),
+      coefficients_(low_rank_size(n_basis, n_elites)) {}
 
 // Sigma_new = sum_e a_e eps_e eps_e^T = B B^T with B = [sqrt(a_e) eps_e] (M x K_e) has rank at
 // most K_e < M, so the floor always binds, and limit_eigenvalues would decompose the whole
