@@ -259,7 +259,7 @@ def _flag(name: str) -> str:
 def _add_optimizer_options(parser: argparse.ArgumentParser) -> list[str]:
     """One flag per option of pi2kcca.OptimizerConfig (read from the bindings, so options added
     to the core get a flag without a change here). Returns the option names."""
-    from pi2kcca.experiment import optimizer_option_defaults, option_help
+    from pi2kcca.plan import optimizer_option_defaults, option_help
 
     group = parser.add_argument_group(
         "optimiser options", "every option of pi2kcca.OptimizerConfig; unset ones keep the "
@@ -323,7 +323,7 @@ class _Output:
 
     def event(self, kind: str, **fields: Any) -> None:
         if self.jsonl:
-            from pi2kcca.experiment import to_jsonable
+            from pi2kcca.files import to_jsonable
 
             print(json.dumps(to_jsonable({"event": kind, **fields}), allow_nan=False),
                   flush=True)
@@ -426,32 +426,36 @@ def _report_failures(out: _Output, failures: list[dict[str, Any]], total: int,
 
 
 def _reproduce(args: argparse.Namespace, argv: list[str]) -> int:
-    from pi2kcca import experiment
+    from pi2kcca.output import check_output_dir, output_lock
+    from pi2kcca.plan import make_plan
 
     out = _Output(args)
     options = _options_of(args, args.option_names)
-    plan = experiment.make_plan(tasks=_list(args.tasks), algorithms=_list(args.algorithms),
-                                repeats=args.repeats, iterations=args.iterations, seed=args.seed,
-                                options=options,
-                                figure_iterations=_figure_iterations(args.figure_iteration))
+    plan = make_plan(tasks=_list(args.tasks), algorithms=_list(args.algorithms),
+                     repeats=args.repeats, iterations=args.iterations, seed=args.seed,
+                     options=options, figure_iterations=_figure_iterations(args.figure_iteration))
     output = Path(args.output)
-    experiment.check_output_dir(output)
+    check_output_dir(output)
     # Held over the whole command, the report included: one writer per folder.
-    with experiment.output_lock(output):
+    with output_lock(output):
         return _reproduce_into(args, argv, out, plan, output)
 
 
 def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, plan,
                     output: Path) -> int:
     from pi2kcca import executors, experiment, report
+    from pi2kcca.errors import Interrupted
+    from pi2kcca.plan import rollouts_per_iteration
+    from pi2kcca.results import write_results
+    from pi2kcca.runs import large_task_note
+    from pi2kcca.task_files import task_of
 
     workers = args.workers or os.cpu_count() or 1
     command = "pi2kcca " + " ".join(shlex.quote(a) for a in argv)
     executor = _executor(args, len(plan.runs()))
-    n_rollouts = plan.options.get("n_rollouts", pi2kcca.OptimizerConfig().n_rollouts)
+    n_rollouts = rollouts_per_iteration(plan.options)
     for source in plan.tasks:
-        big = experiment.large_task_note(experiment.task_of(source), n_rollouts,
-                                         len(plan.algorithms))
+        big = large_task_note(task_of(source), n_rollouts, len(plan.algorithms))
         if big:
             print(f"pi2kcca: note: {big}", file=sys.stderr)
     started = time.perf_counter()
@@ -489,7 +493,7 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
                                             on_failure=lambda f: _on_failure(out, bar, f),
                                             command=command,
                                             on_interrupt=lambda n: _on_interrupt(out, bar, n))
-    except experiment.Interrupted as stop:
+    except Interrupted as stop:
         return _interrupted(out, bar, stop, stop.runs_dir)
     except executors.RunsFailed as failed:
         if bar is not None:
@@ -508,7 +512,7 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
     wall = time.perf_counter() - started
     results["execution"]["wall_time_s"] = wall
     # Written again with the total time, which includes the figures.
-    experiment.write_results(results, output)
+    write_results(results, output)
     report.write_report(results, output, command)
     out.text(report.console_summary(results))
     out.text()
@@ -529,21 +533,22 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
 
 
 def _sweep(args: argparse.Namespace, argv: list[str]) -> int:
-    from pi2kcca import experiment
     from pi2kcca import sweep as sweeps
+    from pi2kcca.output import check_output_dir, output_lock
 
     out = _Output(args)
     sweep = sweeps.load_sweep(args.sweep)
     output = Path(args.output or f"results/sweep-{sweep.name}")
-    experiment.check_output_dir(output)
-    with experiment.output_lock(output):
+    check_output_dir(output)
+    with output_lock(output):
         return _sweep_into(args, argv, out, sweep, output)
 
 
 def _sweep_into(args: argparse.Namespace, argv: list[str], out: _Output, sweep,
                 output: Path) -> int:
-    from pi2kcca import experiment
     from pi2kcca import sweep as sweeps
+    from pi2kcca.errors import Interrupted
+    from pi2kcca.paper import ALGORITHM_LABELS
 
     command = "pi2kcca " + " ".join(shlex.quote(a) for a in argv)
     n_runs = len(sweep.configurations) * len(sweep.tasks) * len(sweep.algorithms) * sweep.seeds
@@ -578,7 +583,7 @@ def _sweep_into(args: argparse.Namespace, argv: list[str], out: _Output, sweep,
                                    on_failure=lambda f: _on_failure(out, bar, f),
                                    command=command,
                                    on_interrupt=lambda n: _on_interrupt(out, bar, n))
-    except experiment.Interrupted as stop:
+    except Interrupted as stop:
         return _interrupted(out, bar, stop, output / "runs")
     finally:
         if bar is not None:
@@ -590,7 +595,7 @@ def _sweep_into(args: argparse.Namespace, argv: list[str], out: _Output, sweep,
             top = rows[0]
             options = ", ".join(f"{k} = {v:.4g}" if isinstance(v, float) else f"{k} = {v}"
                                 for k, v in top["options"].items()) or "defaults"
-            out.text(f"{task} {experiment.ALGORITHM_LABELS[algorithm]}: best "
+            out.text(f"{task} {ALGORITHM_LABELS[algorithm]}: best "
                      f"{top['configuration']} ({options}), median final cost "
                      f"{top['median']:.4g}" if "median" in top else
                      f"{task} {algorithm}: no run finished")
@@ -647,37 +652,42 @@ class _StopOnCtrlC:
 
 
 def _run(args: argparse.Namespace, argv: list[str]) -> int:
-    from pi2kcca import experiment, plotting, report
+    from pi2kcca import plotting, report
+    from pi2kcca.files import write_json_atomic
+    from pi2kcca.output import check_output_dir
+    from pi2kcca.paper import ALGORITHM_LABELS
+    from pi2kcca.plan import RunSpec, check_options, rollouts_per_iteration
+    from pi2kcca.runs import execute_run, large_task_note, policy_trajectory, tolerances_of
+    from pi2kcca.task_files import preset_differences, resolve_task, task_of
 
     out = _Output(args)
-    source = experiment.resolve_task(args.task)
-    task = experiment.task_of(source)
+    source = resolve_task(args.task)
+    task = task_of(source)
     options = _options_of(args, args.option_names)
-    experiment.check_options(task, args.algorithm, options)
+    check_options(task, args.algorithm, options)
     iterations = args.iterations or task.iterations
-    differences = experiment.preset_differences(source)
+    differences = preset_differences(source)
     # An edited copy of a preset that kept its name gets a folder of its own, not the preset's.
     folder_name = source.name + ("-edited" if differences else "")
     output = Path(args.output or f"results/run-{folder_name}-{args.algorithm}")
-    experiment.check_output_dir(output)
-    big = experiment.large_task_note(task, options.get("n_rollouts", pi2kcca.OptimizerConfig()
-                                                       .n_rollouts))
+    check_output_dir(output)
+    big = large_task_note(task, rollouts_per_iteration(options))
     if big:
         print(f"pi2kcca: note: {big}", file=sys.stderr)
     if differences:
         print(f"pi2kcca: note: {source.origin} is named '{source.name}' like the preset but "
               f"differs from it in {', '.join(differences)}: it is a task of its own, not the "
               "paper's; give it a name of its own to say so", file=sys.stderr)
-    spec = experiment.RunSpec(source, args.algorithm, 0, args.seed, iterations,
-                              tuple(sorted(options.items())), ())
-    label = experiment.ALGORITHM_LABELS[args.algorithm]
+    spec = RunSpec(source, args.algorithm, 0, args.seed, iterations,
+                   tuple(sorted(options.items())), ())
+    label = ALGORITHM_LABELS[args.algorithm]
     exploration = options.get("exploration", task.exploration)
     out.text(f"pi2kcca run: {source.name} ({task.description}) with {label}, {iterations} "
              f"iterations, seed {args.seed}, lambda_init {exploration:g}")
     out.event("start", task=source.name, algorithm=args.algorithm, iterations=iterations,
               seed=args.seed, exploration=exploration, output=str(output),
               cost_space=task.cost_space,
-              tolerances=experiment.tolerances_of(task))
+              tolerances=tolerances_of(task))
     j0 = None
 
     def on_iteration(p: int, optimizer) -> None:
@@ -696,11 +706,11 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
                   mode=mode[-1] if mode is not None and len(mode) else None)
 
     with _StopOnCtrlC(out) as stop:
-        record = experiment.execute_run(spec, on_iteration, should_stop=stop.requested)
+        record = execute_run(spec, on_iteration, should_stop=stop.requested)
     stopped = record.get("interrupted_after_iteration")
     iterations = stopped or iterations  # what the files below hold
     record["command"] = "pi2kcca " + " ".join(shlex.quote(a) for a in argv)
-    experiment.write_json_atomic(output / "run.json", record)
+    write_json_atomic(output / "run.json", record)
     report.export_policy(task, record["final_weights"], output,
                          {"task": source.name, "algorithm": args.algorithm, "seed": args.seed,
                           "iterations": iterations, "final_cost": record["final_cost"]})
@@ -711,7 +721,7 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
             record["learning_curve"], record["history"].get("best_cost"),
             output / "learning-curve.png",
             f"{source.name}, {label}: learning curve (seed {args.seed})", args.algorithm)
-        final = experiment.policy_trajectory(task, record["final_weights"])
+        final = policy_trajectory(task, record["final_weights"])
         plotting.joint_trajectories(task, {args.algorithm: final}, output / "joints.png",
                                     f"{source.name}: joint trajectories after {iterations} "
                                     f"iterations of {label}")
@@ -777,34 +787,37 @@ def _tasks(args: argparse.Namespace, argv: list[str]) -> int:
 def _status(args: argparse.Namespace, argv: list[str]) -> int:
     """Which runs of an output folder are finished and which are missing; exit status 0 if
     everything is written, 1 if not (so a script can test it)."""
-    from pi2kcca import experiment
+    from pi2kcca.output import describe_status, output_status
 
-    status = experiment.output_status(args.directory)
+    status = output_status(args.directory)
     if args.json:
         print(json.dumps(status, indent=1))
     else:
-        print(experiment.describe_status(status))
+        print(describe_status(status))
     return 0 if status["complete"] and status["final_state"] == "complete" else 1
 
 
 def _incomplete(directory: str) -> int | None:
     """`pi2kcca report` of a folder whose results.json is not written (yet): what is missing,
     and exit status 1; None if there is no plan.json either (the usual error then)."""
-    from pi2kcca import experiment
+    from pi2kcca.errors import ExperimentError
+    from pi2kcca.output import describe_status, output_status
 
     try:
-        status = experiment.output_status(directory)
-    except experiment.ExperimentError:
+        status = output_status(directory)
+    except ExperimentError:
         return None
     print(f"pi2kcca: {status['final_file']} is not written: the {status['kind']} was "
           "interrupted, or is still running", file=sys.stderr)
-    print(experiment.describe_status(status), file=sys.stderr)
+    print(describe_status(status), file=sys.stderr)
     return 1
 
 
 def _report(args: argparse.Namespace, argv: list[str]) -> int:
-    from pi2kcca import experiment, report
+    from pi2kcca import report
     from pi2kcca import sweep as sweeps
+    from pi2kcca.output import PLAN_FILE, check_output_dir, output_lock
+    from pi2kcca.results import load_results, validate_results
 
     folder = Path(args.directory)
     if folder.is_dir() and not (folder / "results.json").exists():
@@ -812,26 +825,26 @@ def _report(args: argparse.Namespace, argv: list[str]) -> int:
             # A sweep's report is sweep.md, drawn from sweep.json alone.
             results = json.loads((folder / "sweep.json").read_text(encoding="utf-8"))
             try:
-                command = json.loads((folder / experiment.PLAN_FILE).read_text())["command"]
+                command = json.loads((folder / PLAN_FILE).read_text())["command"]
             except (OSError, ValueError, KeyError, TypeError):
                 command = None
-            with experiment.output_lock(folder):  # not while a sweep writes there
+            with output_lock(folder):  # not while a sweep writes there
                 _, md = sweeps.write_sweep(results, folder, command)
             print(md)
             return 0
         incomplete = _incomplete(args.directory)
         if incomplete is not None:
             return incomplete
-    results = experiment.load_results(args.directory)
+    results = load_results(args.directory)
     try:
-        experiment.validate_results(results)
+        validate_results(results)
     except ValueError as error:
         raise UserError(f"{args.directory}: not a valid results.json: {error}")
     output = Path(args.directory)
     output = output if output.is_dir() else output.parent
-    experiment.check_output_dir(output)
+    check_output_dir(output)
     command = results.get("execution", {}).get("command")
-    with experiment.output_lock(output):  # not while `reproduce` writes there
+    with output_lock(output):  # not while `reproduce` writes there
         report.write_csv(results, output)
         report.write_learned(results, output)
         report.write_figures(results, output, os.cpu_count() or 1)
@@ -871,7 +884,7 @@ def _add_executor_options(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from pi2kcca.experiment import ALGORITHMS
+    from pi2kcca.paper import ALGORITHMS
 
     # The package docstring without its reStructuredText markup (``x`` reads as x in a terminal).
     parser = _Parser(prog="pi2kcca", description=pi2kcca.__doc__.replace("``", ""))

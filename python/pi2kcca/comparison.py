@@ -26,11 +26,17 @@ import concurrent.futures
 import os
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
 import pi2kcca
-from pi2kcca import experiment
+from pi2kcca.executors import pool_context
+from pi2kcca.files import write_text_atomic
+from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS
+from pi2kcca.plan import RunSpec, derive_seed
+from pi2kcca.runs import execute_run, median_rollouts_to_success
+from pi2kcca.task_files import default_tasks, resolve_task, task_of
 
 SCALES = (0.1, 0.3, 1.0, 3.0, 10.0)
 TUNING_SEEDS, TUNING_BASE_SEED = 5, 1000
@@ -50,13 +56,13 @@ ABLATIONS = {
 
 
 def _spec(source, algorithm, repeat, base_seed, iterations, options):
-    seed = experiment.derive_seed(base_seed, source.name, algorithm, repeat)
-    return experiment.RunSpec(source, algorithm, repeat, seed, iterations,
-                              tuple(sorted(options.items())), ())
+    seed = derive_seed(base_seed, source.name, algorithm, repeat)
+    return RunSpec(source, algorithm, repeat, seed, iterations,
+                   tuple(sorted(options.items())), ())
 
 
 def _final(spec):
-    record = experiment.execute_run(spec)
+    record = execute_run(spec)
     success = record["success"]
     return (record["final_cost"], record["decline_rate"], bool(success["at_end"]),
             success["rollouts_to_success"], max(record["via_errors_mm"], default=0.0),
@@ -65,7 +71,7 @@ def _final(spec):
 
 def _run_all(specs, workers):
     with concurrent.futures.ProcessPoolExecutor(workers,
-                                                mp_context=experiment.pool_context()) as pool:
+                                                mp_context=pool_context()) as pool:
         return list(pool.map(_final, specs, chunksize=4))
 
 
@@ -103,10 +109,10 @@ def _quartiles(values):
 
 def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print,
             ablations=True):
-    sources = [experiment.resolve_task(t) for t in tasks]
+    sources = [resolve_task(t) for t in tasks]
     out = {"tuning": {}, "evaluation": {}, "ablation": {}, "coupling": {}}
     for source in sources:
-        task = experiment.task_of(source)
+        task = task_of(source)
         out["coupling"][source.name] = coupling(task)
         its = iterations or task.iterations
         reps = repeats or task.repeats
@@ -136,7 +142,7 @@ def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print
                 "decline": _quartiles(declines), "mean_decline": float(np.mean(declines)),
                 "successes": sum(at_end), "repeats": reps,
                 "reached": sum(n is not None for n in rollouts),
-                "median_rollouts": experiment.median_rollouts_to_success(rollouts),
+                "median_rollouts": median_rollouts_to_success(rollouts),
                 "median_via_mm": float(np.median(via)),
                 "median_end_mm": float(np.median(end))}
         # 4: ablations of the outer loop.
@@ -159,7 +165,7 @@ def render(sources, algorithms, out, seconds, command):
     tables = json.loads(resources.files("pi2kcca").joinpath("data/paper_tables.json").read_text())
     key = {"scara-one-via": "scara_one_via", "scara-two-via": "scara_two_via",
            "sawyer-one-via": "sawyer_one_via"}
-    label = experiment.ALGORITHM_LABELS
+    label = ALGORITHM_LABELS
     lines = ["# Results: the four algorithms under one protocol", "",
              f"Produced by `{command}` in {seconds:.0f} s on this project's 2-core machine "
              f"(pi2kcca {pi2kcca.__version__}).", "",
@@ -174,7 +180,7 @@ def render(sources, algorithms, out, seconds, command):
               "between the joints for the KCCA outer loop to find.", "",
               "| task | cost | coupling |", "|---|---|---:|"]
     for source in sources:
-        space = experiment.task_of(source).cost_space
+        space = task_of(source).cost_space
         lines.append(f"| {source.name} | {'task space' if space == 'task' else 'Eq. (17)'} | "
                      f"{out['coupling'][source.name]:.2g} |")
     lines += ["", "## Summary", ""]
@@ -203,7 +209,7 @@ def render(sources, algorithms, out, seconds, command):
     lines.append("")
     for source in sources:
         name = source.name
-        task = experiment.task_of(source)
+        task = task_of(source)
         t = task.tolerances
         lines += [f"## {name}", "",
                   f"Cost: {'task space' if task.cost_space == 'task' else 'Eq. (17), joint space'}"
@@ -265,8 +271,8 @@ def render(sources, algorithms, out, seconds, command):
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m pi2kcca.comparison", description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--tasks", nargs="+", default=experiment.default_tasks())
-    parser.add_argument("--algorithms", nargs="+", default=list(experiment.ALGORITHMS))
+    parser.add_argument("--tasks", nargs="+", default=default_tasks())
+    parser.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS))
     parser.add_argument("--repeats", type=int, help="evaluation repeats (default: the task's)")
     parser.add_argument("--iterations", type=int, help="default: the task's")
     parser.add_argument("--workers", type=int, default=os.cpu_count())
@@ -281,7 +287,7 @@ def main(argv=None):
     command = "python -m pi2kcca.comparison" + (f" --output {args.output}" if args.output else "")
     text = render(sources, args.algorithms, out, time.perf_counter() - start, command)
     if args.output:
-        experiment.write_text_atomic(experiment.Path(args.output), text)
+        write_text_atomic(Path(args.output), text)
     else:
         print(text)
     return 0

@@ -6,28 +6,36 @@ be the same whichever executor ran the runs lives once, in ``perform_runs``, in 
 process: which runs resume reuses, writing each finished run atomically under ``runs/``,
 recording a failed attempt in its own file, retrying it, the progress callbacks and Ctrl-C.
 Since a run's result depends only on its RunSpec (its seed is derived from names, see
-``experiment.derive_seed``), the records are identical whichever executor and however many
+``plan.derive_seed``), the records are identical whichever executor and however many
 workers performed them.
 
 - ``LocalExecutor``: a ``concurrent.futures.ProcessPoolExecutor`` (no extra dependency); with
   one worker, the runs are performed in the calling process.
 - ``RayExecutor``: one Ray task per run (``pip install "pi2kcca[ray]"``), on a local Ray
   instance or the cluster at ``address``; Ray is imported only when this executor is chosen.
+
+Every worker process of the package (runs, figures, comparisons) is set up here too
+(``pool_context``, ``init_worker``).
 """
 
 from __future__ import annotations
 
 import collections
 import concurrent.futures
+import contextlib
 import logging
 import os
 import signal
+import sys
 import traceback
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
-from pi2kcca import experiment
-from pi2kcca.experiment import ExperimentError, Interrupted, RunSpec
+from pi2kcca import runs
+from pi2kcca.errors import ExperimentError, Interrupted
+from pi2kcca.files import write_json_atomic
+from pi2kcca.output import _HELD_LOCKS
+from pi2kcca.plan import RunSpec
 
 EXECUTORS = ("local", "ray")
 FAILED_FORMAT = "pi2kcca.failed-run"
@@ -73,7 +81,7 @@ class FailOn:
                 if self.crash:
                     os._exit(3)
                 raise RuntimeError(f"injected failure of {spec.key}")
-        return experiment.execute_run(spec)
+        return runs.execute_run(spec)
 
 
 def _claim(path: str) -> bool:
@@ -83,6 +91,63 @@ def _claim(path: str) -> bool:
         return True
     except FileExistsError:
         return False
+
+
+# --- Worker processes ------------------------------------------------------------------------
+
+
+def pool_context():
+    """The multiprocessing context of every worker pool (runs, figures, comparisons): the
+    platform's default (fork on Linux, which needs no ``if __name__ == "__main__"`` guard in a
+    user's script), except in a process that has loaded gRPC, as Ray does even after
+    ``ray.shutdown()``. A fork of such a process can abort in gRPC's fork handlers, at random
+    (grpc/grpc doc/fork_support.md; seen here as a worker dying right after a Ray test), so its
+    workers come from a fork server instead: a fresh process that never loaded gRPC."""
+    import multiprocessing
+
+    if sys.platform.startswith("linux") and any(m in sys.modules for m in ("ray", "grpc")):
+        return multiprocessing.get_context("forkserver")
+    return None
+
+
+def init_worker(parent: int | None = None) -> None:
+    """The initializer of every worker process (runs and figures); ``parent`` is the pid of
+    the process that starts the pool.
+
+    Ctrl-C reaches the whole process group: the workers finish (and store) the run they are on
+    while the parent stops handing out new ones. A worker also dies with its parent: without
+    that, a parent killed alone (SIGKILL, the out-of-memory killer) would leave its idle
+    workers waiting for work forever. And a worker lets go of the parent's lock of the output
+    folder, which it inherited (a copy of the descriptor; the parent's lock stays)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent(parent)
+    for fd, _count in _HELD_LOCKS.values():
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    _HELD_LOCKS.clear()
+
+
+def _die_with_parent(parent: int | None) -> None:
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        PR_SET_PDEATHSIG = 1
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):
+        return
+    # The parent may have died before prctl: then this process is already an orphan. (With
+    # the forkserver start method the parent of a worker is the fork server, so the pool's
+    # process is asked directly whether it is still there.)
+    if parent is not None and os.getppid() != parent:
+        try:
+            os.kill(parent, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except OSError:  # alive, but another user's: not ours to judge
+            pass
 
 
 # --- The executors -------------------------------------------------------------------------
@@ -142,8 +207,8 @@ class LocalExecutor:
         if self._pool is None:
             # A pool broken by a dead worker cannot take work again; a new one replaces it.
             self._pool = concurrent.futures.ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=experiment.pool_context(),
-                initializer=experiment.init_worker, initargs=(os.getpid(),))
+                max_workers=self.workers, mp_context=pool_context(),
+                initializer=init_worker, initargs=(os.getpid(),))
         self._futures[self._pool.submit(attempt, execute, spec)] = index, self._pool
 
     def busy(self) -> bool:
@@ -338,12 +403,12 @@ def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bo
     """
     if retries < 0:
         raise ExperimentError(f"retries must be >= 0, got {retries}")
-    execute = execute or experiment.execute_run
+    execute = execute or runs.execute_run
     executor = executor or LocalExecutor()
     records: list[dict[str, Any] | None] = [None] * len(jobs)
     pending = []
     for i, (spec, runs_dir) in enumerate(jobs):
-        stored = experiment.load_stored_run(spec, runs_dir) if resume else None
+        stored = runs.load_stored_run(spec, runs_dir) if resume else None
         if stored is not None:
             records[i] = stored
             # A process killed between storing a run and removing its failed attempt left both.
@@ -366,7 +431,7 @@ def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bo
         spec, runs_dir = jobs[index]
         attempts[index] += 1
         if status == "ok":
-            experiment.write_json_atomic(spec.file(runs_dir), payload)
+            write_json_atomic(spec.file(runs_dir), payload)
             failed_file(spec, runs_dir).unlink(missing_ok=True)
             records[index] = payload
             done += 1
@@ -375,12 +440,12 @@ def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bo
             return
         message, trace = payload
         final = not retry or attempts[index] > retries
-        failure = {"format": FAILED_FORMAT, "format_version": experiment.FORMAT_VERSION,
+        failure = {"format": FAILED_FORMAT, "format_version": runs.FORMAT_VERSION,
                    **spec.settings(), "key": spec.key, "error": message, "traceback": trace,
                    "attempt": attempts[index], "attempts_allowed": retries + 1,
                    "final": final, "executor": executor.name,
                    "file": str(failed_file(spec, runs_dir))}
-        experiment.write_json_atomic(failed_file(spec, runs_dir), failure, indent=1)
+        write_json_atomic(failed_file(spec, runs_dir), failure, indent=1)
         if on_failure:
             on_failure(failure)
         if final:

@@ -22,7 +22,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import LogFormatterSciNotation
 
-from pi2kcca.experiment import ALGORITHM_LABELS, ALGORITHMS, atomic_file
+from pi2kcca.files import atomic_file
+from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS
 
 # The paper draws PI^2-CMA-KCCA in blue; the others get clearly different hues.
 COLOURS = {"pi2": "#7a7a7a", "pi2_cma": "#e08214", "pi2_kcca": "#2ca02c",

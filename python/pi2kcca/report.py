@@ -1,5 +1,5 @@
 """What an experiment leaves for people: report.md, CSV summaries, figures and the learned
-policies, all from the aggregate of ``pi2kcca.experiment`` (the content of results.json).
+policies, all from the aggregate of ``pi2kcca.results`` (the content of results.json).
 
 Everything here is computed from results.json alone (it holds each task's TOML), so a report
 can be redrawn without redoing the runs.
@@ -16,8 +16,12 @@ from typing import Any
 
 import numpy as np
 
-from pi2kcca import experiment
-from pi2kcca.experiment import ALGORITHM_LABELS, PAPER_NUMBERS
+from pi2kcca.executors import init_worker, pool_context
+from pi2kcca.files import to_jsonable, write_json_atomic, write_text_atomic
+from pi2kcca.paper import ALGORITHM_LABELS, PAPER_NUMBERS
+from pi2kcca.results import write_results
+from pi2kcca.runs import policy_trajectory
+from pi2kcca.task_files import TaskSource, task_of
 
 MD_LABELS = {"pi2": "PI²", "pi2_cma": "PI²-CMA", "pi2_kcca": "PI²-KCCA",
              "pi2_cma_kcca": "PI²-CMA-KCCA"}
@@ -57,8 +61,8 @@ def percent(x: float | None) -> str:
 def task_of_results(results: dict[str, Any], name: str):
     """The Task a results file was made with, rebuilt from the TOML it stores."""
     info = results["tasks"][name]
-    return experiment.task_of(experiment.TaskSource(name, info["toml"], info.get("base_dir", "."),
-                                                    info.get("origin", name)))
+    return task_of(TaskSource(name, info["toml"], info.get("base_dir", "."),
+                              info.get("origin", name)))
 
 
 def runs_of(results: dict[str, Any], task: str, algorithm: str) -> list[dict[str, Any]]:
@@ -124,8 +128,8 @@ def _draw(job: tuple[str, dict[str, Any]]) -> Path:
     if kind == "learning_curves":
         plotting.learning_curves(args["curves"], args["path"], args["title"], args["subtitle"])
         return args["path"]
-    task = experiment.task_of(experiment.TaskSource(*args["source"]))
-    movements = {a: experiment.policy_trajectory(task, w) for a, w in args["weights"].items()}
+    task = task_of(TaskSource(*args["source"]))
+    movements = {a: policy_trajectory(task, w) for a, w in args["weights"].items()}
     if kind == "joints":
         plotting.joint_trajectories(task, movements, args["path"], args["title"])
     else:
@@ -147,8 +151,8 @@ def write_figures(results: dict[str, Any], output: str | os.PathLike,
     if workers == 1:
         return [_draw(job) for job in jobs]
     with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
-                                                mp_context=experiment.pool_context(),
-                                                initializer=experiment.init_worker,
+                                                mp_context=pool_context(),
+                                                initializer=init_worker,
                                                 initargs=(os.getpid(),)) as pool:
         return list(pool.map(_draw, jobs))
 
@@ -174,12 +178,12 @@ def export_policy(task, weights, directory: str | os.PathLike, meta: dict[str, A
     rows = np.column_stack([times, pos, vel, acc]).tolist()
     header = ",".join(["time"] + [f"{n}_position" for n in names] +
                       [f"{n}_velocity" for n in names] + [f"{n}_acceleration" for n in names])
-    experiment.write_text_atomic(directory / "trajectory.csv", "\n".join(
+    write_text_atomic(directory / "trajectory.csv", "\n".join(
         [header] + [",".join(map(repr, row)) for row in rows]) + "\n")
     types = list(getattr(task.chain, "joint_types", ["revolute"] * len(names)))
     D = len(names)
     document = {
-        "format": "pi2kcca.trajectory", "format_version": 1, **experiment.to_jsonable(meta),
+        "format": "pi2kcca.trajectory", "format_version": 1, **to_jsonable(meta),
         "joint_names": names,
         "units": {n: ("m" if t == "prismatic" else "rad") for n, t in zip(names, types)},
         "time_unit": "s",
@@ -190,8 +194,8 @@ def export_policy(task, weights, directory: str | os.PathLike, meta: dict[str, A
     # The points are plain floats already; only a non-finite value (JSON has none) needs
     # to_jsonable's walk over the whole document.
     finite = all(np.isfinite(a).all() for a in (times, pos, vel, acc))
-    experiment.write_json_atomic(directory / "trajectory.json",
-                                 document if finite else experiment.to_jsonable(document))
+    write_json_atomic(directory / "trajectory.json",
+                      document if finite else to_jsonable(document))
 
 
 def write_learned(results: dict[str, Any], output: str | os.PathLike) -> list[Path]:
@@ -246,7 +250,7 @@ def write_csv(results: dict[str, Any], output: str | os.PathLike) -> list[Path]:
         buffer = io.StringIO()
         csv.writer(buffer, lineterminator="\n").writerows(
             [["" if v is None else v for v in row] for row in table])
-        experiment.write_text_atomic(output / file, buffer.getvalue())
+        write_text_atomic(output / file, buffer.getvalue())
         written.append(output / file)
     return written
 
@@ -467,7 +471,7 @@ def report_markdown(results: dict[str, Any], command: str | None = None) -> str:
 def write_report(results: dict[str, Any], output: str | os.PathLike,
                  command: str | None = None) -> Path:
     path = Path(output) / "report.md"
-    experiment.write_text_atomic(path, report_markdown(results, command))
+    write_text_atomic(path, report_markdown(results, command))
     return path
 
 
@@ -476,11 +480,11 @@ def write_all(results: dict[str, Any], output: str | os.PathLike, command: str |
     """The CSVs, the learned policies, the figures (drawn by up to ``workers`` processes),
     report.md and results.json, in this order: results.json is written last, so that once it
     is there, so is everything else (a writer killed on the way leaves no results.json;
-    ``experiment.output_status`` then says what is left to do)."""
+    ``output.output_status`` then says what is left to do)."""
     out = {"csv": write_csv(results, output), "learned": write_learned(results, output),
            "figures": write_figures(results, output, workers)}
     out["report"] = [write_report(results, output, command)]
-    out["results"] = [experiment.write_results(results, output)]
+    out["results"] = [write_results(results, output)]
     return out
 
 

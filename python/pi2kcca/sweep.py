@@ -6,7 +6,7 @@ one set of option values; each is run on every task x algorithm x seed, and the 
 the configurations per task and algorithm by the median final cost over the seeds.
 
 Seeds are common random numbers: run (task, algorithm, seed r) gets
-``experiment.derive_seed(base_seed, task, algorithm, r)`` whatever the configuration, so
+``plan.derive_seed(base_seed, task, algorithm, r)`` whatever the configuration, so
 configurations are compared on the same noise, exactly as the tuning protocol of
 ``pi2kcca.comparison`` does (``data/sweeps/tuning-protocol.toml`` is its exploration grid).
 """
@@ -23,8 +23,13 @@ from typing import Any, Callable
 
 import numpy as np
 
-from pi2kcca import experiment
-from pi2kcca.experiment import ExperimentError
+from pi2kcca.errors import ExperimentError
+from pi2kcca.files import to_jsonable, toml_module, write_json_atomic, write_text_atomic
+from pi2kcca.output import check_output_dir, output_lock, remove_temporary_files, write_plan
+from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS
+from pi2kcca.plan import RunSpec, check_options, derive_seed, optimizer_option_defaults
+from pi2kcca.runs import versions
+from pi2kcca.task_files import TaskSource, default_tasks, resolve_task, task_of
 
 SWEEP_FORMAT = "pi2kcca.sweep"
 SWEEP_FORMAT_VERSION = 1
@@ -82,7 +87,7 @@ class Sweep:
     name: str
     description: str
     search: str
-    tasks: list[experiment.TaskSource]
+    tasks: list[TaskSource]
     algorithms: list[str]
     seeds: int
     base_seed: int
@@ -101,20 +106,19 @@ class Sweep:
             out["exploration"] = task.exploration * config[EXPLORATION_SCALE]
         return out
 
-    def jobs(self, output: Path) -> list[tuple[experiment.RunSpec, Path, int]]:
+    def jobs(self, output: Path) -> list[tuple[RunSpec, Path, int]]:
         """Every run, (spec, runs/ folder, configuration index), configuration-major."""
         out = []
         for c, config in enumerate(self.configurations):
             runs_dir = output / "runs" / self.config_id(c)
             for source in self.tasks:
-                task = experiment.task_of(source)
+                task = task_of(source)
                 options = tuple(sorted(self.options_for(config, task).items()))
                 iterations = self.iterations or task.iterations
                 for algorithm in self.algorithms:
                     for r in range(self.seeds):
-                        seed = experiment.derive_seed(self.base_seed, source.name, algorithm, r)
-                        spec = experiment.RunSpec(source, algorithm, r, seed, iterations,
-                                                  options, ())
+                        seed = derive_seed(self.base_seed, source.name, algorithm, r)
+                        spec = RunSpec(source, algorithm, r, seed, iterations, options, ())
                         out.append((spec, runs_dir, c))
         return out
 
@@ -149,14 +153,9 @@ def load_sweep(name_or_path: str) -> Sweep:
 
 
 def _toml_loads(text: str) -> dict[str, Any]:
-    try:
-        import tomllib
-    except ImportError:  # Python < 3.11
-        try:
-            import tomli as tomllib
-        except ImportError:
-            raise SweepError("reading a sweep file needs Python >= 3.11 or the tomli "
-                             "package") from None
+    tomllib = toml_module()
+    if tomllib is None:  # Python < 3.11 without tomli
+        raise SweepError("reading a sweep file needs Python >= 3.11 or the tomli package")
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as error:
@@ -211,7 +210,7 @@ def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
         if key in data and search != "random":
             raise SweepError(f"'{key}' is for search = \"random\" only", key)
 
-    names = _kind(data.get("tasks", experiment.default_tasks()), list, "tasks",
+    names = _kind(data.get("tasks", default_tasks()), list, "tasks",
                   "a list of task names or files")
     if not names:
         raise SweepError("'tasks' is empty", "tasks")
@@ -220,18 +219,18 @@ def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
         _kind(name, str, "tasks", "a list of task names or files")
         local = base_dir / name
         try:
-            sources.append(experiment.resolve_task(str(local) if local.exists() else name))
+            sources.append(resolve_task(str(local) if local.exists() else name))
         except ExperimentError as error:
             raise SweepError(str(error), "tasks") from None
     task_names = [s.name for s in sources]
     if len(set(task_names)) != len(task_names):
         raise SweepError("a task is given more than once", "tasks")
-    algorithms = _kind(data.get("algorithms", list(experiment.ALGORITHMS)), list,
+    algorithms = _kind(data.get("algorithms", list(ALGORITHMS)), list,
                        "algorithms", "a list of algorithm names")
     for a in algorithms:
-        if a not in experiment.ALGORITHMS:
+        if a not in ALGORITHMS:
             raise SweepError(f"unknown algorithm {a!r}; expected some of "
-                             f"{', '.join(experiment.ALGORITHMS)}", "algorithms")
+                             f"{', '.join(ALGORITHMS)}", "algorithms")
     if not algorithms or len(set(algorithms)) != len(algorithms):
         raise SweepError("'algorithms' must be a non-empty list without repeats", "algorithms")
     seeds = _kind(data.get("seeds", 5), int, "seeds", "a whole number >= 1")
@@ -244,7 +243,7 @@ def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
         if value is not None and value < low:
             raise SweepError(f"'{key}' must be >= {low}, got {value}", key)
 
-    allowed = set(experiment.optimizer_option_defaults()) | {"exploration", EXPLORATION_SCALE}
+    allowed = set(optimizer_option_defaults()) | {"exploration", EXPLORATION_SCALE}
 
     def check_name(name: str, where: str) -> None:
         if name not in allowed:
@@ -286,10 +285,10 @@ def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
     # error before anything runs, not a failure of every run that uses it.
     for config in configurations:
         for source in sources:
-            task = experiment.task_of(source)
+            task = task_of(source)
             for a in algorithms:
                 try:
-                    experiment.check_options(task, a, sweep.options_for(config, task))
+                    check_options(task, a, sweep.options_for(config, task))
                 except ExperimentError as error:
                     # The option the message names, where the file sets it.
                     named = [k for k in config if re.search(rf"\b{re.escape(k)}\b", str(error))]
@@ -377,18 +376,17 @@ def run_sweep(sweep: Sweep, output: str | os.PathLike, executor=None, resume: bo
     with ``executors.perform_runs``) and returns the content of sweep.json. Failed runs are
     listed in it, and the configurations they belong to are ranked on the runs that finished.
     Like ``experiment.run_experiment``, it locks the folder, removes temporary files of killed
-    writers and writes OUTPUT/plan.json first (``experiment.output_status`` reads it)."""
+    writers and writes OUTPUT/plan.json first (``output.output_status`` reads it)."""
     from pi2kcca import executors
 
     output = Path(output)
-    experiment.check_output_dir(output)
+    check_output_dir(output)
     jobs = sweep.jobs(output)
     pairs = [(spec, runs_dir) for spec, runs_dir, _ in jobs]
-    with experiment.output_lock(output):
-        experiment.remove_temporary_files(output)
-        experiment.write_plan(output, "sweep", pairs,
-                              {"name": sweep.name, "definition": sweep.definition},
-                              command, [sweep.config_id(c) for _, _, c in jobs])
+    with output_lock(output):
+        remove_temporary_files(output)
+        write_plan(output, "sweep", pairs, {"name": sweep.name, "definition": sweep.definition},
+                   command, [sweep.config_id(c) for _, _, c in jobs])
         records, failures = executors.perform_runs(
             pairs, executor, resume=resume, retries=retries, execute=execute,
             on_start=on_start, on_run=on_run, on_failure=on_failure,
@@ -405,7 +403,7 @@ def summarise_sweep(sweep: Sweep, jobs, records, failures) -> dict[str, Any]:
                      "decline_rate": None if record is None else record["decline_rate"]})
     ranking: dict[str, dict[str, list[dict[str, Any]]]] = {}
     for source in sweep.tasks:
-        task = experiment.task_of(source)
+        task = task_of(source)
         ranking[source.name] = {}
         for a in sweep.algorithms:
             rows = []
@@ -427,14 +425,14 @@ def summarise_sweep(sweep: Sweep, jobs, records, failures) -> dict[str, Any]:
             for rank, row in enumerate(rows, 1):
                 row["rank"] = rank
             ranking[source.name][a] = rows
-    return experiment.to_jsonable({
+    return to_jsonable({
         "format": RESULTS_FORMAT, "format_version": SWEEP_FORMAT_VERSION,
-        "versions": experiment.versions(),
+        "versions": versions(),
         "sweep": {"name": sweep.name, "description": sweep.description, "search": sweep.search,
                   "source": sweep.source, "definition": sweep.definition,
                   "tasks": [s.name for s in sweep.tasks], "algorithms": sweep.algorithms,
                   "seeds": sweep.seeds, "base_seed": sweep.base_seed,
-                  "iterations": {s.name: sweep.iterations or experiment.task_of(s).iterations
+                  "iterations": {s.name: sweep.iterations or task_of(s).iterations
                                  for s in sweep.tasks}},
         "configurations": {sweep.config_id(c): config
                            for c, config in enumerate(sweep.configurations)},
@@ -474,7 +472,7 @@ def sweep_markdown(results: dict[str, Any], command: str | None = None) -> str:
         lines.append("")
     for task, per_algorithm in results["ranking"].items():
         for algorithm, rows in per_algorithm.items():
-            label = experiment.ALGORITHM_LABELS[algorithm]
+            label = ALGORITHM_LABELS[algorithm]
             lines += [f"## {task}, {label}", "",
                       "| rank | configuration | options | median [q1, q3] | best | runs |",
                       "|---|---|---|---|---|---|"]
@@ -493,7 +491,7 @@ def sweep_markdown(results: dict[str, Any], command: str | None = None) -> str:
 def write_sweep(results: dict[str, Any], output: str | os.PathLike,
                 command: str | None = None) -> tuple[Path, Path]:
     output = Path(output)
-    # sweep.json last: once it is there, so is everything else (experiment.output_status).
-    experiment.write_text_atomic(output / "sweep.md", sweep_markdown(results, command))
-    experiment.write_json_atomic(output / "sweep.json", results, indent=1)
+    # sweep.json last: once it is there, so is everything else (output.output_status).
+    write_text_atomic(output / "sweep.md", sweep_markdown(results, command))
+    write_json_atomic(output / "sweep.json", results, indent=1)
     return output / "sweep.json", output / "sweep.md"

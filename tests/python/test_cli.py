@@ -90,7 +90,7 @@ def test_run_prints_the_learning_curve_and_writes_the_policy(tmp_path):
 def test_run_takes_every_optimiser_option_as_a_flag(tmp_path):
     out = run("run", "--help")
     assert out.returncode == 0
-    from pi2kcca.experiment import optimizer_option_defaults
+    from pi2kcca.plan import optimizer_option_defaults
     for name in optimizer_option_defaults():
         if name != "initial_covariances":  # (D, M, M) arrays: Python API only
             assert "--" + name.rstrip("_").replace("_", "-") in out.stdout, name

@@ -2,7 +2,7 @@
 SIGKILL (its whole process group: the parent and its worker processes) at seeded random moments
 early, in the middle and late (while the report is written), leaves a folder that
 
-- loads: `pi2kcca status` and `experiment.output_status` read it and name the missing runs, and
+- loads: `pi2kcca status` and `output.output_status` read it and name the missing runs, and
   `pi2kcca report` says the results are not written and which runs are missing;
 - holds only complete files under real names: every run announced before the kill is there,
   every run file there is a complete record, and a file cut short (as a full disk or an
@@ -28,7 +28,9 @@ import time
 from pathlib import Path
 
 import pytest
-from pi2kcca import experiment
+from pi2kcca.output import is_temporary_file, output_lock, output_status, temporary_files
+from pi2kcca.results import load_results
+from pi2kcca.runs import read_run_record
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "killpg"), reason="needs POSIX process groups")
 
@@ -115,7 +117,7 @@ def kill_at(args: list[str], moment: str, seed: int, late: float,
 
 def check_killed_folder(output: Path, events: list[dict], total: int, final_file: str) -> dict:
     """What any folder left by a kill must satisfy; returns its status."""
-    status = experiment.output_status(output)
+    status = output_status(output)
     assert status["planned"] == total
     groups = ("finished", "missing", "unreadable", "failed", "other_settings")
     assert sum(len(status[g]) for g in groups) == total
@@ -127,8 +129,8 @@ def check_killed_folder(output: Path, events: list[dict], total: int, final_file
         assert {key_of(e) for e in announced} <= {r["key"] for r in status["finished"]}
     # Under a real name there is only ever a complete record (or a failed attempt's file).
     for path in (output / "runs").rglob("*.json"):
-        if not experiment.is_temporary_file(path) and not path.name.endswith(".failed.json"):
-            assert experiment.read_run_record(path) is not None, path
+        if not is_temporary_file(path) and not path.name.endswith(".failed.json"):
+            assert read_run_record(path) is not None, path
     # The command line reads the folder too and names every missing run.
     out = cli("status", str(output))
     complete = status["complete"] and status["final_state"] == "complete"
@@ -152,7 +154,7 @@ def damage(output: Path, status: dict, reference: Path) -> str:
     (path.parent / f".{path.name}.k1ll3d.tmp").write_bytes(data[: len(data) // 3])
     (path.parent / f"{path.name}.tmp.99999").write_bytes(data[:100])  # the C++ writer's kind
     path.write_bytes(data[: len(data) // 2])
-    after = experiment.output_status(output)
+    after = output_status(output)
     assert ident(target) in map(ident, after["unreadable"])
     assert ident(target) not in map(ident, after["finished"])
     assert len(after["temporary_files"]) >= 2
@@ -193,10 +195,10 @@ def test_reproduce_killed_at_a_random_moment_resumes_to_the_same_result(
     assert out.returncode == 0, out.stderr
     events = [json.loads(line) for line in out.stdout.splitlines()]
     assert damaged in {key_of(e) for e in events if e["event"] == "run" and not e["reused"]}
-    assert not experiment.temporary_files(output)
+    assert not temporary_files(output)
     assert run_files(output) == run_files(reproduce_reference)
-    resumed = experiment.load_results(output)
-    assert without_timings(resumed) == without_timings(experiment.load_results(
+    resumed = load_results(output)
+    assert without_timings(resumed) == without_timings(load_results(
         reproduce_reference))
     # And what is drawn from it (report.md names the command and the time: not compared).
     for name in ("summary.csv", "runs.csv", "learning_curves.csv"):
@@ -236,7 +238,7 @@ def test_sweep_killed_at_a_random_moment_resumes_to_the_same_result(
 
     out = cli(*args, "--resume", "-q")
     assert out.returncode == 0, out.stderr
-    assert not experiment.temporary_files(output)
+    assert not temporary_files(output)
     assert run_files(output) == run_files(sweep_reference)
     assert (output / "sweep.json").read_bytes() == (sweep_reference / "sweep.json").read_bytes()
     assert cli("status", str(output)).returncode == 0
@@ -279,7 +281,7 @@ def test_workers_die_with_a_parent_killed_alone_and_free_the_folder(tmp_path):
         time.sleep(0.05)
     assert not live_processes_of_session(process.pid), "orphaned worker processes"
     # ... and the folder is free for the resume.
-    with experiment.output_lock(output):
+    with output_lock(output):
         pass
 
 
@@ -287,12 +289,12 @@ def test_one_writer_per_folder(tmp_path):
     """A second command on a folder in use is refused in one line (it would redo the same runs
     and remove the first one's temporary files); the lock goes with the process."""
     output = tmp_path / "busy"
-    with experiment.output_lock(output):
+    with output_lock(output):
         out = cli(*REPRODUCE, "--output", str(output))
         assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
         assert "in use by another pi2kcca process" in out.stderr
         assert f"pid {os.getpid()}" in out.stderr
-        with experiment.output_lock(output):  # re-entrant within a process
+        with output_lock(output):  # re-entrant within a process
             pass
-    with experiment.output_lock(output):
+    with output_lock(output):
         pass

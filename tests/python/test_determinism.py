@@ -21,9 +21,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pi2kcca
 import pytest
 from pi2kcca import executors, experiment
 from pi2kcca import sweep as sweeps
+from pi2kcca.plan import RunSpec, make_plan
+from pi2kcca.results import load_results
+from pi2kcca.runs import execute_run
+from pi2kcca.task_files import resolve_task
 
 REPO = Path(__file__).resolve().parents[2]
 TASKS = ["scara-one-via", "sawyer-one-via"]
@@ -36,8 +41,8 @@ def run_files(output: Path) -> dict[str, bytes]:
 
 
 def small_plan():
-    return experiment.make_plan(tasks=TASKS, algorithms=ALGORITHMS, repeats=2, iterations=12,
-                                seed=2024)
+    return make_plan(tasks=TASKS, algorithms=ALGORITHMS, repeats=2, iterations=12,
+                     seed=2024)
 
 
 def test_reproduce_is_bit_identical_across_runs_processes_and_worker_counts(tmp_path):
@@ -45,16 +50,16 @@ def test_reproduce_is_bit_identical_across_runs_processes_and_worker_counts(tmp_
     one = experiment.run_experiment(plan, tmp_path / "one", workers=1)
     again = experiment.run_experiment(plan, tmp_path / "again", workers=1)
     # Another process, another hash seed, two worker processes.
-    script = ("import sys; from pi2kcca import experiment; "
-              "plan = experiment.make_plan(tasks=sys.argv[2].split(','), "
+    script = ("import sys; from pi2kcca import experiment, plan, results; "
+              "p = plan.make_plan(tasks=sys.argv[2].split(','), "
               "algorithms=sys.argv[3].split(','), repeats=2, iterations=12, seed=2024); "
-              "experiment.write_results(experiment.run_experiment(plan, sys.argv[1], workers=2), "
+              "results.write_results(experiment.run_experiment(p, sys.argv[1], workers=2), "
               "sys.argv[1])")
     out = subprocess.run([sys.executable, "-c", script, str(tmp_path / "two"), ",".join(TASKS),
                           ",".join(ALGORITHMS)], capture_output=True, text=True, timeout=300,
                          env={**os.environ, "PYTHONHASHSEED": "12345"})
     assert out.returncode == 0, out.stderr
-    two = experiment.load_results(tmp_path / "two")
+    two = load_results(tmp_path / "two")
     assert len(one["runs"]) == len(TASKS) * len(ALGORITHMS) * 2
     assert one == again
     # results.json of the other process, read back: exactly the numbers of this one.
@@ -158,10 +163,9 @@ def test_the_cpp_demo_and_the_python_api_give_the_same_bits(demo, tmp_path, task
     for algorithm in ALGORITHMS:
         seed, iterations = 3 + ALGORITHMS.index(algorithm), 15
         cpp = demo_run(demo, tmp_path, task, algorithm, seed, iterations)
-        assert cpp["pi2kcca_version"] == experiment.pi2kcca.__version__
-        spec = experiment.RunSpec(experiment.resolve_task(task), algorithm, 0, seed,
-                                  iterations, (), ())
-        python = experiment.execute_run(spec)
+        assert cpp["pi2kcca_version"] == pi2kcca.__version__
+        spec = RunSpec(resolve_task(task), algorithm, 0, seed, iterations, (), ())
+        python = execute_run(spec)
         assert cpp["exploration"] == python["options"]["exploration"]
         assert_same_run(cpp, python)
 

@@ -14,8 +14,10 @@ import threading
 import time
 
 import pytest
-
 from pi2kcca import executors, experiment
+from pi2kcca.errors import ExperimentError
+from pi2kcca.executors import pool_context
+from pi2kcca.plan import derive_seed, make_plan
 
 PLAN = dict(tasks=["scara-one-via"], algorithms=["pi2", "pi2_cma_kcca"], repeats=2,
             iterations=3)
@@ -32,7 +34,7 @@ def stored_runs(output):
 def reference(tmp_path_factory):
     """The plan run in this process (one local worker)."""
     output = tmp_path_factory.mktemp("reference")
-    results = experiment.run_experiment(experiment.make_plan(**PLAN), output, workers=1)
+    results = experiment.run_experiment(make_plan(**PLAN), output, workers=1)
     return output, results
 
 
@@ -46,7 +48,7 @@ def ray_instance():
 
 
 def test_two_local_workers_match_one(reference, tmp_path):
-    results = experiment.run_experiment(experiment.make_plan(**PLAN), tmp_path,
+    results = experiment.run_experiment(make_plan(**PLAN), tmp_path,
                                         executor=executors.LocalExecutor(2))
     assert results == reference[1]
     assert stored_runs(tmp_path) == stored_runs(reference[0])
@@ -54,7 +56,7 @@ def test_two_local_workers_match_one(reference, tmp_path):
 
 def test_ray_matches_local(reference, ray_instance, tmp_path):
     executor = executors.make_executor("ray")
-    results = experiment.run_experiment(experiment.make_plan(**PLAN), tmp_path,
+    results = experiment.run_experiment(make_plan(**PLAN), tmp_path,
                                         executor=executor)
     assert results == reference[1]
     assert stored_runs(tmp_path) == stored_runs(reference[0])
@@ -63,7 +65,7 @@ def test_ray_matches_local(reference, ray_instance, tmp_path):
 
 
 def test_ray_with_one_task_at_a_time_matches_local(reference, ray_instance, tmp_path):
-    results = experiment.run_experiment(experiment.make_plan(**PLAN), tmp_path,
+    results = experiment.run_experiment(make_plan(**PLAN), tmp_path,
                                         executor=executors.RayExecutor(workers=1))
     assert results == reference[1]
 
@@ -78,10 +80,10 @@ def test_a_process_that_loaded_grpc_starts_its_workers_from_a_fork_server(
     # takes its workers from a fork server, and they compute the same runs.
     for module in ("ray", "grpc"):
         monkeypatch.delitem(sys.modules, module, raising=False)
-    assert experiment.pool_context() is None
+    assert pool_context() is None
     monkeypatch.setitem(sys.modules, "grpc", type(sys)("grpc"))
-    assert experiment.pool_context().get_start_method() == "forkserver"
-    results = experiment.run_experiment(experiment.make_plan(**PLAN), tmp_path,
+    assert pool_context().get_start_method() == "forkserver"
+    results = experiment.run_experiment(make_plan(**PLAN), tmp_path,
                                         executor=executors.LocalExecutor(2))
     assert results == reference[1]
     assert stored_runs(tmp_path) == stored_runs(reference[0])
@@ -95,7 +97,7 @@ def test_a_raising_run_is_recorded_as_failed_and_the_others_finish(name, referen
     bad = KEYS[1]
     attempts = []
     with pytest.raises(executors.RunsFailed) as caught:
-        experiment.run_experiment(experiment.make_plan(**PLAN), tmp_path,
+        experiment.run_experiment(make_plan(**PLAN), tmp_path,
                                   executor=_executor(name), retries=2,
                                   execute=executors.FailOn([bad]), on_failure=attempts.append)
     # Tried 1 + 2 times, every attempt reported; the last one is final.
@@ -110,14 +112,14 @@ def test_a_raising_run_is_recorded_as_failed_and_the_others_finish(name, referen
     failed = tmp_path / "runs" / "scara-one-via" / "pi2" / "repeat-001.failed.json"
     record = json.loads(failed.read_text())
     assert record["key"] == bad and record["attempt"] == 3 and record["final"]
-    assert record["seed"] == experiment.derive_seed(0, "scara-one-via", "pi2", 1)
+    assert record["seed"] == derive_seed(0, "scara-one-via", "pi2", 1)
     ours, theirs = stored_runs(tmp_path), stored_runs(reference[0])
     assert set(ours) == set(theirs) - {"scara-one-via/pi2/repeat-001.json"} | {
         "scara-one-via/pi2/repeat-001.failed.json"}
     assert all(ours[k] == theirs[k] for k in ours if not k.endswith(".failed.json"))
     # Resume redoes only the failed run, removes its failure file and completes the plan.
     done = []
-    results = experiment.run_experiment(experiment.make_plan(**PLAN), tmp_path,
+    results = experiment.run_experiment(make_plan(**PLAN), tmp_path,
                                         executor=_executor(name), resume=True,
                                         on_run=lambda r, d, t, reused: done.append(reused))
     assert done.count(False) == 1 and done.count(True) == 3
@@ -137,7 +139,7 @@ def test_a_dead_worker_is_retried(name, reference, tmp_path, request, monkeypatc
     marker = tmp_path / "crashed-once"
     attempts = []
     results = experiment.run_experiment(
-        experiment.make_plan(**PLAN), tmp_path / "out", executor=_executor(name), retries=1,
+        make_plan(**PLAN), tmp_path / "out", executor=_executor(name), retries=1,
         execute=executors.FailOn([KEYS[0]], crash=True, once=str(marker)),
         on_failure=attempts.append)
     assert marker.exists(), "the injected crash did not happen"
@@ -175,17 +177,17 @@ def test_exit_statuses_are_read_after_the_pool_has_reaped_its_workers():
 
 
 def test_retries_and_executor_names_are_checked():
-    with pytest.raises(experiment.ExperimentError, match="unknown executor 'dask'"):
+    with pytest.raises(ExperimentError, match="unknown executor 'dask'"):
         executors.make_executor("dask")
-    with pytest.raises(experiment.ExperimentError, match="--address is for the ray executor"):
+    with pytest.raises(ExperimentError, match="--address is for the ray executor"):
         executors.make_executor("local", address="auto")
-    with pytest.raises(experiment.ExperimentError, match="retries must be >= 0"):
+    with pytest.raises(ExperimentError, match="retries must be >= 0"):
         executors.perform_runs([], retries=-1)
 
 
 def test_a_missing_ray_is_one_clear_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # makes `import ray` raise ImportError
-    with pytest.raises(experiment.ExperimentError) as caught:
+    with pytest.raises(ExperimentError) as caught:
         executors.make_executor("ray")
     assert str(caught.value) == ('the ray executor needs Ray: pip install "pi2kcca[ray]" (or '
                                  'pip install "ray>=2.9")')
@@ -209,9 +211,9 @@ def test_cli_reproduce_on_ray_matches_local(tmp_path):
 
 
 def test_cli_lists_the_failed_runs(monkeypatch, tmp_path, capsys):
-    from pi2kcca import cli
+    from pi2kcca import cli, runs
 
-    original = experiment.execute_run
+    original = runs.execute_run
 
     def failing(spec, *rest):
         if spec.key == KEYS[2]:
@@ -219,7 +221,7 @@ def test_cli_lists_the_failed_runs(monkeypatch, tmp_path, capsys):
         return original(spec, *rest)
 
     # With one worker the runs are performed in this process, so the patch applies.
-    monkeypatch.setattr(experiment, "execute_run", failing)
+    monkeypatch.setattr(runs, "execute_run", failing)
     status = cli.main(["reproduce", "--tasks", "scara-one-via", "--algorithms", "pi2,pi2_cma_kcca",
                        "--repeats", "2", "--iterations", "3", "--workers", "1", "--retries", "0",
                        "-o", str(tmp_path)])

@@ -25,7 +25,12 @@ import numpy as np
 import pytest
 
 import pi2kcca
-from pi2kcca import cli, experiment
+from pi2kcca import cli
+from pi2kcca.output import resume_command
+from pi2kcca.plan import derive_seed, make_plan, optimizer_option_defaults
+from pi2kcca.results import validate_results
+from pi2kcca.runs import execute_run
+from pi2kcca.task_files import preset_differences, resolve_task
 
 PAPER_TASKS = ["scara-one-via", "scara-two-via", "sawyer-one-via"]
 TASKS = PAPER_TASKS + [f"{t}-task" for t in PAPER_TASKS]  # the default: the paper's and twins
@@ -88,7 +93,7 @@ def test_reproduce_writes_every_promised_file(small):
 
 def test_results_json_has_the_promised_structure(small):
     _, _, results = small
-    experiment.validate_results(results)  # the library's own check ...
+    validate_results(results)  # the library's own check ...
     # ... and the essentials spelled out here, independently of it.
     assert results["format"] == "pi2kcca.results" and results["format_version"] == 1
     assert set(results["versions"]) >= {"pi2kcca", "numpy", "python", "platform"}
@@ -123,9 +128,9 @@ def test_results_json_has_the_promised_structure(small):
         assert run["options"]["seed"] == run["seed"]
         assert run["options"]["exploration"] == results["tasks"][run["task"]][
             "exploration_default"]
-        assert set(run["options"]) >= set(experiment.optimizer_option_defaults())
-        assert run["seed"] == experiment.derive_seed(0, run["task"], run["algorithm"],
-                                                     run["repeat"])
+        assert set(run["options"]) >= set(optimizer_option_defaults())
+        assert run["seed"] == derive_seed(0, run["task"], run["algorithm"],
+                                          run["repeat"])
         seeds.add(run["seed"])
         # The figure iteration (the last one here: 5 < the paper's 35, 50, 60) was recorded.
         assert list(run["snapshots"]) == ["5"]
@@ -140,7 +145,7 @@ def test_results_json_has_the_promised_structure(small):
 
 def test_summary_matches_the_runs_and_the_paper(small):
     output, _, results = small
-    paper = json.loads(Path(experiment.__file__).with_name("data").joinpath(
+    paper = json.loads(Path(pi2kcca.__file__).with_name("data").joinpath(
         "paper_tables.json").read_text())
     assert "Applied Sciences, 2020" in paper["source"]
     for task in TASKS:
@@ -402,23 +407,23 @@ def _interrupt_twice(process, output):
 
 
 def test_seeds_depend_only_on_the_base_seed_and_the_run():
-    a = experiment.derive_seed(0, "scara-one-via", "pi2", 3)
-    assert a == experiment.derive_seed(0, "scara-one-via", "pi2", 3)
-    others = {experiment.derive_seed(1, "scara-one-via", "pi2", 3),
-              experiment.derive_seed(0, "scara-two-via", "pi2", 3),
-              experiment.derive_seed(0, "scara-one-via", "pi2_cma", 3),
-              experiment.derive_seed(0, "scara-one-via", "pi2", 4)}
+    a = derive_seed(0, "scara-one-via", "pi2", 3)
+    assert a == derive_seed(0, "scara-one-via", "pi2", 3)
+    others = {derive_seed(1, "scara-one-via", "pi2", 3),
+              derive_seed(0, "scara-two-via", "pi2", 3),
+              derive_seed(0, "scara-one-via", "pi2_cma", 3),
+              derive_seed(0, "scara-one-via", "pi2", 4)}
     assert a not in others and len(others) == 4 and 0 <= a < 2**64
-    plan = experiment.make_plan(tasks=["scara-one-via"], algorithms=["pi2"], repeats=3)
+    plan = make_plan(tasks=["scara-one-via"], algorithms=["pi2"], repeats=3)
     assert [r.seed for r in plan.runs()] == [
-        experiment.derive_seed(0, "scara-one-via", "pi2", k) for k in range(3)]
+        derive_seed(0, "scara-one-via", "pi2", k) for k in range(3)]
 
 
 def test_a_run_is_reproducible_from_its_record():
-    plan = experiment.make_plan(tasks=["scara-one-via"], algorithms=["pi2_cma_kcca"],
-                                repeats=1, iterations=4, figure_iterations=2)
+    plan = make_plan(tasks=["scara-one-via"], algorithms=["pi2_cma_kcca"],
+                     repeats=1, iterations=4, figure_iterations=2)
     spec = plan.runs()[0]
-    record = experiment.execute_run(spec)
+    record = execute_run(spec)
     task = pi2kcca.load_task("scara-one-via")
     opt = pi2kcca.Optimizer(task.dmp, task.cost, algorithm="pi2_cma_kcca", seed=record["seed"],
                             exploration=task.exploration)
@@ -430,7 +435,7 @@ def test_a_run_is_reproducible_from_its_record():
 
 
 def test_default_plan_is_the_papers_evaluation():
-    plan = experiment.make_plan()
+    plan = make_plan()
     assert [t.name for t in plan.tasks] == TASKS
     assert plan.algorithms == ALGORITHMS
     assert plan.repeats == dict.fromkeys(TASKS, 20)
@@ -476,9 +481,9 @@ def test_status_of_a_copied_folder_resumes_the_copy_not_the_original(tmp_path, c
     assert cli.main(command[1:] + ["-q"]) == 0
     assert cli.main(["status", str(copy_)]) == 0
     assert {p: p.stat().st_mtime_ns for p in original.rglob("*")} == before
-    assert experiment.resume_command("python -c 'x'", copy_) is None
-    assert experiment.resume_command("pi2kcca run --output='unclosed", copy_) is None
-    assert experiment.resume_command("pi2kcca sweep s.toml --output=a -ob", "c") == \
+    assert resume_command("python -c 'x'", copy_) is None
+    assert resume_command("pi2kcca run --output='unclosed", copy_) is None
+    assert resume_command("pi2kcca sweep s.toml --output=a -ob", "c") == \
         "pi2kcca sweep s.toml --resume --output c"
 
 
@@ -489,15 +494,15 @@ def test_an_edited_copy_of_a_preset_does_not_pass_for_it(tmp_path, monkeypatch, 
     edited = tmp_path / "t.toml"
     edited.write_text(text.replace("position_cm = [18.2, 8.1, 0.0]",
                                    "position_cm = [18.0, 8.1, 0.0]"))
-    assert experiment.preset_differences(experiment.resolve_task(str(edited))) == ["via"]
+    assert preset_differences(resolve_task(str(edited))) == ["via"]
     # The preset itself, and a copy without its comments, are the preset.
-    assert experiment.preset_differences(experiment.resolve_task("scara-two-via")) == []
+    assert preset_differences(resolve_task("scara-two-via")) == []
     bare = tmp_path / "bare.toml"
     bare.write_text("\n".join(line.split("#")[0].rstrip() for line in text.splitlines()))
-    assert experiment.preset_differences(experiment.resolve_task(str(bare))) == []
+    assert preset_differences(resolve_task(str(bare))) == []
     renamed = tmp_path / "mine.toml"
     renamed.write_text(text.replace('name = "scara-two-via"', 'name = "mine"'))
-    assert experiment.preset_differences(experiment.resolve_task(str(renamed))) is None
+    assert preset_differences(resolve_task(str(renamed))) is None
     # reproduce: the copy is reported as a task of its own.
     assert cli.main(["reproduce", "--tasks", str(edited), "--algorithms", "pi2", *SMALL,
                      "-o", str(tmp_path / "out"), "-q"]) == 0

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import pi2kcca
-from pi2kcca import experiment
+from pi2kcca.runs import large_task_note
 
 
 def cli(*args, timeout=300):
@@ -141,7 +141,7 @@ def test_a_csv_with_bytes_that_are_not_utf8_gets_an_error_naming_the_file(tmp_pa
 
 
 def test_a_full_disk_names_the_file_and_leaves_no_temporary_file(tmp_path, monkeypatch):
-    from pi2kcca import experiment
+    from pi2kcca import files
 
     class FullDisk(io.StringIO):
         def write(self, text):
@@ -153,11 +153,11 @@ def test_a_full_disk_names_the_file_and_leaves_no_temporary_file(tmp_path, monke
         os.close(fd)
         return FullDisk()
 
-    monkeypatch.setattr(experiment.os, "fdopen", fdopen)
+    monkeypatch.setattr(files.os, "fdopen", fdopen)
     target = tmp_path / "runs" / "repeat-000.json"
     with pytest.raises(OSError) as caught:
-        experiment.write_json_atomic(target, {"a": 1})
-    monkeypatch.setattr(experiment.os, "fdopen", real_fdopen)
+        files.write_json_atomic(target, {"a": 1})
+    monkeypatch.setattr(files.os, "fdopen", real_fdopen)
     assert caught.value.errno == errno.ENOSPC and caught.value.filename == str(target)
     assert str(caught.value) == f"[Errno 28] No space left on device: '{target}'"
     assert list(tmp_path.rglob("*")) == [target.parent]  # no file, no temporary file
@@ -261,11 +261,11 @@ def test_a_large_task_is_announced_before_it_runs(tmp_path):
     path = tmp_path / "long.toml"
     path.write_text(text.replace('name = "scara-two-via"', 'name = "long"'))
     task = pi2kcca.load_task(str(path))
-    note = experiment.large_task_note(task, 10)
+    note = large_task_note(task, 10)
     assert note == ("long has 200001 time steps (the presets have 301 to 501): every iteration "
                     "integrates 10 roll-outs of them, and trajectory.csv and trajectory.json "
                     "will take about 76 MB and minutes to write")
-    assert experiment.large_task_note(pi2kcca.load_task("sawyer-one-via"), 10) is None
+    assert large_task_note(pi2kcca.load_task("sawyer-one-via"), 10) is None
     out = cli("run", str(path), "--algorithm", "pi2", "--iterations", "1", "--no-figures",
               "--output", str(tmp_path / "run"))
     assert out.returncode == 0, out.stderr

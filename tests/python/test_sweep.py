@@ -9,13 +9,17 @@ comparisons are exact (==), since a run depends only on its RunSpec.
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import pi2kcca
-from pi2kcca import comparison, executors, experiment
+from pi2kcca import comparison, executors
 from pi2kcca import sweep as sweeps
+from pi2kcca.paper import ALGORITHMS
+from pi2kcca.plan import derive_seed
+from pi2kcca.task_files import default_tasks, task_of
 
 SMALL = """
 format = "pi2kcca.sweep"
@@ -53,14 +57,14 @@ def test_grid_configurations_options_and_seeds():
     sweep = parse(SMALL)
     assert sweep.configurations == [{"n_rollouts": 8, "exploration_scale": 0.5},
                                     {"n_rollouts": 8, "exploration_scale": 2.0}]
-    task = experiment.task_of(sweep.tasks[0])
-    jobs = sweep.jobs(experiment.Path("out"))
+    task = task_of(sweep.tasks[0])
+    jobs = sweep.jobs(Path("out"))
     assert len(jobs) == 2 * 2 * 2
     spec, runs_dir, c = jobs[-1]
     assert (c, runs_dir.name, spec.algorithm, spec.repeat) == (1, "config-001", "pi2_cma", 1)
     assert dict(spec.options) == {"n_rollouts": 8, "exploration": task.exploration * 2.0}
     # Common random numbers: a seed depends on (task, algorithm, repeat), not the configuration.
-    assert spec.seed == experiment.derive_seed(0, "scara-one-via", "pi2_cma", 1)
+    assert spec.seed == derive_seed(0, "scara-one-via", "pi2_cma", 1)
     assert spec.seed == jobs[3][0].seed and jobs[3][2] == 0
 
 
@@ -184,13 +188,13 @@ def test_the_tuning_protocol_is_a_shipped_sweep():
     assert [c["exploration_scale"] for c in sweep.configurations] == list(comparison.SCALES)
     assert sweep.seeds == comparison.TUNING_SEEDS
     assert sweep.base_seed == comparison.TUNING_BASE_SEED
-    assert [s.name for s in sweep.tasks] == experiment.default_tasks()
-    assert sweep.algorithms == list(experiment.ALGORITHMS)
-    ours = {spec for spec, _, _ in sweep.jobs(experiment.Path("out"))}
+    assert [s.name for s in sweep.tasks] == default_tasks()
+    assert sweep.algorithms == list(ALGORITHMS)
+    ours = {spec for spec, _, _ in sweep.jobs(Path("out"))}
     theirs = set()
     for source in sweep.tasks:
-        task = experiment.task_of(source)
-        for a in experiment.ALGORITHMS:
+        task = task_of(source)
+        for a in ALGORITHMS:
             for s in comparison.SCALES:
                 for r in range(comparison.TUNING_SEEDS):
                     theirs.add(comparison._spec(source, a, r, comparison.TUNING_BASE_SEED,

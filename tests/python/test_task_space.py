@@ -10,7 +10,11 @@ import numpy as np
 import pytest
 
 import pi2kcca
-from pi2kcca import experiment
+from pi2kcca.paper import ALGORITHMS
+from pi2kcca.plan import RunSpec
+from pi2kcca.results import summarise
+from pi2kcca.runs import execute_run
+from pi2kcca.task_files import TaskSource, task_of
 
 TWINS = ["scara-one-via-task", "scara-two-via-task", "sawyer-one-via-task"]
 
@@ -89,7 +93,7 @@ def test_a_task_space_cost_built_by_hand_matches_the_preset(sawyer):
 
 
 @pytest.mark.parametrize("name", TWINS)
-@pytest.mark.parametrize("algorithm", experiment.ALGORITHMS)
+@pytest.mark.parametrize("algorithm", ALGORITHMS)
 def test_every_algorithm_learns_on_the_task_space_presets(name, algorithm):
     task = pi2kcca.load_task(name)
     optimizer = pi2kcca.Optimizer(task.dmp, task.cost, algorithm=algorithm, seed=2,
@@ -120,13 +124,13 @@ def test_a_run_records_when_it_first_succeeded():
     # the snapshots of the mean, computed here independently of the tracker.
     text = pi2kcca.preset_toml("scara-two-via-task").replace(
         "via_mm = 1.0\nend_mm = 5.0", "via_mm = 40.0\nend_mm = 5.0")
-    source = experiment.TaskSource("loose", text, ".", "loose")
+    source = TaskSource("loose", text, ".", "loose")
     iterations = 12
-    spec = experiment.RunSpec(source, "pi2_cma", 0, 5, iterations, (),
-                              tuple(range(iterations + 1)))
-    record = experiment.execute_run(spec)
+    spec = RunSpec(source, "pi2_cma", 0, 5, iterations, (),
+                   tuple(range(iterations + 1)))
+    record = execute_run(spec)
     success = record["success"]
-    task = experiment.task_of(source)
+    task = task_of(source)
     met = [task.tip_errors(np.asarray(record["snapshots"][str(p)])).within_tolerances
            for p in range(iterations + 1)]
     assert any(met), "the loose tolerances should be met within 12 iterations"
@@ -147,10 +151,10 @@ def test_summary_counts_successes_and_the_median_roll_outs():
                             "tolerances": {"via_mm": 1.0, "end_mm": 5.0,
                                            "orientation_deg": 2.0}}}
 
-    s = experiment.summarise([run(100, True), run(300, True), run(None, False)])
+    s = summarise([run(100, True), run(300, True), run(None, False)])
     assert s["successes_at_end"] == 2 and s["success_rate"] == pytest.approx(2 / 3)
     assert s["successes_reached"] == 2 and s["median_rollouts_to_success"] == 300
-    s = experiment.summarise([run(100, True), run(None, False), run(None, False)])
+    s = summarise([run(100, True), run(None, False), run(None, False)])
     assert s["median_rollouts_to_success"] is None  # fewer than half succeeded
 
 

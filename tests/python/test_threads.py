@@ -1,7 +1,7 @@
 """Python threads: the long C++ calls release the GIL, and objects used from several threads at
 once give the same results as used one after another.
 
-- Each thread its own optimiser (and the whole task runner, experiment.execute_run): the
+- Each thread its own optimiser (and the whole task runner, runs.execute_run): the
   results are those of sequential runs, bit for bit.
 - Shared objects that Python cannot change (a Task, its RobotModel and KinematicChain, a
   fitted Kcca for predictions) and shared workspaces (one KinematicsSolver, one Optimizer):
@@ -21,7 +21,8 @@ import time
 import numpy as np
 import pi2kcca
 import pytest
-from pi2kcca import experiment
+from pi2kcca.plan import make_plan
+from pi2kcca.runs import execute_run
 
 THREADS = 4
 
@@ -64,11 +65,11 @@ def test_own_optimisers_in_threads_match_sequential_runs(tasks):
 
 
 def test_the_task_runner_in_threads_matches_sequential_runs():
-    plan = experiment.make_plan(tasks=["scara-one-via", "sawyer-one-via"],
-                                algorithms=["pi2", "pi2_kcca"], repeats=2, iterations=6)
+    plan = make_plan(tasks=["scara-one-via", "sawyer-one-via"],
+                     algorithms=["pi2", "pi2_kcca"], repeats=2, iterations=6)
     specs = plan.runs()
-    sequential = [experiment.execute_run(spec) for spec in specs]
-    assert in_threads(experiment.execute_run, specs) == sequential
+    sequential = [execute_run(spec) for spec in specs]
+    assert in_threads(execute_run, specs) == sequential
 
 
 def test_tasks_are_built_in_threads_as_one_after_another():

@@ -1,0 +1,287 @@
+"""An output folder of ``reproduce`` or ``sweep``: whether it can be written
+(``check_output_dir``), its lock (``output_lock``), the temporary files of killed writers, its
+plan.json (``write_plan``) and what it holds, however its writer ended (``output_status``,
+``describe_status``)."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shlex
+import tempfile
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import pi2kcca
+from pi2kcca.errors import ExperimentError
+from pi2kcca.files import _FILE_MODE, to_jsonable, write_json_atomic
+from pi2kcca.plan import RunSpec
+from pi2kcca.runs import FORMAT_VERSION, read_run_record
+
+
+def check_output_dir(output: Path) -> None:
+    """ExperimentError (one line) unless the output folder can be created and written."""
+    try:
+        output.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.NamedTemporaryFile(dir=output, prefix=".write-test.", delete=True)
+        probe.close()
+    except OSError as error:
+        reason = error.strerror or str(error)
+        raise ExperimentError(f"cannot write to the output directory {output}: {reason}") from None
+
+
+# --- The output folder: its lock, temporary files, plan and status --------------------------
+#
+# What survives a crash: every file is written whole or not at all (``atomic_file``), so a
+# process killed at any moment (SIGKILL, the out-of-memory killer, a power cut of the process)
+# leaves finished runs, at most some temporary files beside them, and nothing half-written
+# under a real name. plan.json, written before the first run, names every run of the
+# experiment or sweep, so that ``output_status`` can tell which are finished and which are
+# missing; results.json (sweep.json for a sweep) is written last, once everything else is.
+
+PLAN_FILE = "plan.json"
+PLAN_FORMAT = "pi2kcca.plan"
+LOCK_FILE = ".pi2kcca.lock"
+
+# Locks held by this process: resolved folder -> [descriptor, depth]. Re-entrant, so that the
+# command line can hold the lock over a whole command and run_experiment take it again.
+_HELD_LOCKS: dict[str, list[int]] = {}
+
+
+@contextlib.contextmanager
+def output_lock(output: str | os.PathLike):
+    """Holds the output folder for this process: ExperimentError (one line) if another process
+    holds it, since two writers would redo the same runs and remove each other's temporary
+    files. The lock (flock on OUTPUT/.pi2kcca.lock) goes with the process however it ends, so
+    a killed run never leaves the folder locked. Where the file system cannot lock, the folder
+    is used unlocked. Yields True if the lock is held."""
+    output = Path(output)
+    key = str(output.resolve())
+    if key in _HELD_LOCKS:
+        _HELD_LOCKS[key][1] += 1
+        try:
+            yield True
+        finally:
+            _HELD_LOCKS[key][1] -= 1
+        return
+    try:
+        import fcntl
+    except ImportError:  # not POSIX
+        yield False
+        return
+    output.mkdir(parents=True, exist_ok=True)
+    path = output / LOCK_FILE
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, _FILE_MODE)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 64, 0).decode("ascii", "replace").strip()
+            raise ExperimentError(
+                f"{output} is in use by another pi2kcca process"
+                + (f" (pid {holder})" if holder.isdigit() else "")
+                + "; wait for it to finish, or use another --output") from None
+        except OSError:  # e.g. a network file system without locks
+            yield False
+            return
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, str(os.getpid()).encode(), 0)
+        _HELD_LOCKS[key] = [fd, 1]
+        try:
+            yield True
+        finally:
+            del _HELD_LOCKS[key]
+    finally:
+        os.close(fd)  # releases the flock
+
+
+def is_temporary_file(path: Path) -> bool:
+    """The temporary files of the atomic writes: ``.NAME.XXXXXXXX.tmp`` (Python's atomic_file),
+    ``NAME.tmp.PID`` (the C++ core's, e.g. a DMP's dmp.json) and check_output_dir's probe
+    ``.write-test.XXXXXXXX``."""
+    name = path.name
+    return ((name.startswith(".") and name.endswith(".tmp") and name.count(".") >= 3)
+            or name.startswith(".write-test.")
+            or (".tmp." in name and name.rsplit(".tmp.", 1)[1].isdigit()))
+
+
+# Where pi2kcca writes in an output folder: the folder itself, and below it these (the folder may
+# be a user's own directory, e.g. --output .: nothing else of it is looked at).
+_OUTPUT_SUBFOLDERS = ("runs", "figures", "learned")
+
+
+def temporary_files(output: str | os.PathLike) -> list[Path]:
+    """Temporary files left in the output folder by writers that were killed mid-write."""
+    output = Path(output)
+    if not output.is_dir():
+        return []
+    found = [p for p in output.iterdir() if p.is_file() and is_temporary_file(p)]
+    for sub in _OUTPUT_SUBFOLDERS:
+        if (output / sub).is_dir():
+            found += [p for p in (output / sub).rglob("*") if p.is_file() and is_temporary_file(p)]
+    return sorted(found)
+
+
+def remove_temporary_files(output: str | os.PathLike) -> list[Path]:
+    """Removes the leftovers of killed writers (call it with the folder's lock held: another
+    writer's file in progress looks the same). They are never read, so this only frees space."""
+    removed = []
+    for path in temporary_files(output):
+        with contextlib.suppress(OSError):
+            path.unlink()
+            removed.append(path)
+    return removed
+
+
+def write_plan(output: Path, kind: str, jobs: Sequence[tuple[RunSpec, Path]],
+               description: dict[str, Any], command: str | None = None,
+               configurations: Sequence[str | None] | None = None) -> Path:
+    """OUTPUT/plan.json: every run the experiment (kind "reproduce") or sweep (kind "sweep")
+    will perform, with its file and settings, written before the first run, so that an
+    interrupted folder says what is missing (``output_status``)."""
+    runs = []
+    for i, (spec, runs_dir) in enumerate(jobs):
+        entry = {"key": spec.key, "file": spec.file(runs_dir).relative_to(output).as_posix(),
+                 "settings": spec.settings()}
+        if configurations is not None:
+            entry["configuration"] = configurations[i]
+        runs.append(entry)
+    plan = {"format": PLAN_FORMAT, "format_version": FORMAT_VERSION, "kind": kind,
+            "pi2kcca_version": pi2kcca.__version__, "command": command,
+            "description": to_jsonable(description), "runs": runs}
+    path = output / PLAN_FILE
+    write_json_atomic(path, plan, indent=1)
+    return path
+
+
+def resume_command(command: str | None, output: str | os.PathLike) -> str | None:
+    """The command that finishes the folder ``output``: the recorded ``command`` with
+    ``--resume`` and with its output folder replaced by ``output``, since the folder may have
+    been copied or moved since it was written. None without a recorded command, or one that
+    is not a pi2kcca command line."""
+    if not command:
+        return None
+    try:
+        words = shlex.split(command)
+    except ValueError:
+        return None
+    kept = []
+    skip = False
+    for word in words:
+        if skip:
+            skip = False
+        elif word in ("--output", "-o"):
+            skip = True
+        elif not (word.startswith("--output=") or (word.startswith("-o") and word != "-o")):
+            kept.append(word)
+    if not kept or kept[0] != "pi2kcca":
+        return None
+    if "--resume" not in kept:
+        kept.append("--resume")
+    return " ".join(shlex.quote(w) for w in kept + ["--output", str(output)])
+
+
+def output_status(output: str | os.PathLike) -> dict[str, Any]:
+    """What an output folder of ``reproduce`` or ``sweep`` holds, however its writer ended
+    (finished, interrupted, killed): from plan.json, each planned run is ``finished`` (a
+    complete record with the planned settings), ``missing``, ``unreadable`` (a file that is not
+    a complete record: it is redone), ``failed`` (its last attempt raised; see the
+    .failed.json) or ``other_settings`` (a record made with other settings: --resume refuses
+    it). Also the leftover temporary files (never read) and whether the final file
+    (results.json or sweep.json) is written and belongs to this plan. ExperimentError (one
+    line) if the folder has no plan.json."""
+    output = Path(output)
+    try:
+        plan = json.loads((output / PLAN_FILE).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ExperimentError(f"{output} has no {PLAN_FILE}: not an output folder of "
+                              "`pi2kcca reproduce` or `pi2kcca sweep` (or one made before "
+                              "they wrote it)") from None
+    except (OSError, ValueError) as error:
+        raise ExperimentError(f"cannot read {output / PLAN_FILE}: {error}") from None
+    if not isinstance(plan, dict) or plan.get("format") != PLAN_FORMAT:
+        raise ExperimentError(f"{output / PLAN_FILE} is not a pi2kcca plan")
+    groups: dict[str, list[dict[str, Any]]] = {
+        "finished": [], "missing": [], "unreadable": [], "failed": [], "other_settings": []}
+    for run in plan["runs"]:
+        path = output / run["file"]
+        entry = {"key": run["key"], "file": run["file"], "seed": run["settings"]["seed"]}
+        if "configuration" in run:
+            entry["configuration"] = run["configuration"]
+        failed = path.with_name(path.stem + ".failed.json")
+        record = read_run_record(path)
+        if record is not None:
+            expected = {**run["settings"], "pi2kcca_version": plan["pi2kcca_version"]}
+            same = all(record.get(k) == v for k, v in expected.items())
+            groups["finished" if same else "other_settings"].append(entry)
+        elif path.exists():
+            groups["unreadable"].append(entry)
+        elif failed.exists():
+            try:
+                attempt = json.loads(failed.read_text(encoding="utf-8"))
+                entry["error"] = attempt.get("error")
+            except (OSError, ValueError):
+                entry["error"] = None
+            entry["failed_file"] = str(failed.relative_to(output).as_posix())
+            groups["failed"].append(entry)
+        else:
+            groups["missing"].append(entry)
+    final_name = "results.json" if plan["kind"] == "reproduce" else "sweep.json"
+    final = output / final_name
+    try:
+        written = json.loads(final.read_text(encoding="utf-8"))
+        if plan["kind"] == "reproduce":
+            current = written.get("plan") == plan["description"].get("plan")
+        else:
+            current = written.get("sweep", {}).get("definition") == \
+                plan["description"].get("definition")
+        state = "complete" if current else "stale"
+    except FileNotFoundError:
+        state = "missing"
+    except (OSError, ValueError):
+        state = "unreadable"
+    complete = len(groups["finished"]) == len(plan["runs"])
+    return {"output": str(output), "kind": plan["kind"], "command": plan.get("command"),
+            "resume_command": resume_command(plan.get("command"), output),
+            "planned": len(plan["runs"]), **groups, "complete": complete,
+            "final_file": final_name, "final_state": state,
+            "temporary_files": [str(p.relative_to(output).as_posix())
+                                for p in temporary_files(output)]}
+
+
+def describe_status(status: dict[str, Any], limit: int = 20) -> str:
+    """The status of an output folder (``output_status``) for people."""
+    lines = []
+    counts = ", ".join(f"{len(status[g])} {g.replace('_', ' ')}"
+                       for g in ("finished", "missing", "unreadable", "failed", "other_settings")
+                       if status[g] or g in ("finished", "missing"))
+    lines.append(f"{status['output']}: {status['kind']}, {status['planned']} runs planned: "
+                 f"{counts}")
+    notes = {"missing": "not run yet", "unreadable": "not a complete record; redone by --resume",
+             "failed": "the last attempt failed", "other_settings":
+             "made with other settings; --resume refuses them"}
+    for group, note in notes.items():
+        runs = status[group]
+        if not runs:
+            continue
+        lines.append(f"{group.replace('_', ' ')} runs ({note}):")
+        for run in runs[:limit]:
+            where = (f"{run['configuration']} " if run.get("configuration") else "")
+            error = f": {run['error']}" if run.get("error") else ""
+            lines.append(f"  {where}{run['key']} (seed {run['seed']})  {run['file']}{error}")
+        if len(runs) > limit:
+            lines.append(f"  ... and {len(runs) - limit} more")
+    final = {"complete": "written, with every run",
+             "missing": "not written yet",
+             "stale": "from another experiment (it will be replaced)",
+             "unreadable": "unreadable"}[status["final_state"]]
+    lines.append(f"{status['final_file']}: {final}")
+    if status["temporary_files"]:
+        lines.append(f"{len(status['temporary_files'])} temporary files of interrupted writes "
+                     "(never read; removed by the next run in this folder)")
+    if not status["complete"] or status["final_state"] != "complete":
+        lines.append("to finish: " + (status["resume_command"] or
+                                      "the same command again, with --resume"))
+    return "\n".join(lines)

@@ -1,0 +1,230 @@
+"""The plan of an experiment, tasks x algorithms x repeats (``make_plan``, ``ExperimentPlan``),
+each of its runs a ``RunSpec``; and the optimiser's options: their defaults, their check, and
+the form the Optimizer takes them in.
+
+Runs are independent, so they are spread over worker processes or a Ray cluster
+(``pi2kcca.executors``); each run's seed is derived from the base seed and the run's names
+alone (``derive_seed``; not from its position in the list or the worker that runs it), so the
+results do not depend on the number of workers, on the order of the runs, or on which subset
+is run in one go.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import pi2kcca
+from pi2kcca.errors import ExperimentError
+from pi2kcca.files import to_jsonable
+from pi2kcca.paper import ALGORITHMS, PAPER_FIGURE_ITERATION
+from pi2kcca.task_files import TaskSource, default_tasks, resolve_task, task_of
+
+# Optimiser options that are not plain scalars, or that the runner sets itself.
+_SET_BY_RUNNER = ("algorithm", "seed")
+
+
+# --- Optimiser options ----------------------------------------------------------------------
+
+
+def optimizer_option_defaults() -> dict[str, Any]:
+    """Every option of ``pi2kcca.OptimizerConfig`` by name, with its default (read from the
+    bindings, so options added to the core appear here without a change)."""
+    config = pi2kcca.OptimizerConfig()
+    out = {}
+    for name in dir(type(config)):
+        if name.startswith("_") or name in _SET_BY_RUNNER:
+            continue
+        if isinstance(getattr(type(config), name), property):
+            out[name] = getattr(config, name)
+    return out
+
+
+def option_help(name: str) -> str:
+    doc = getattr(type(pi2kcca.OptimizerConfig()), name).__doc__ or ""
+    # pybind11 prepends a signature line to property docstrings only for methods; keep the text.
+    return " ".join(doc.split())
+
+
+def config_to_dict(config: "pi2kcca.OptimizerConfig") -> dict[str, Any]:
+    """Every option of a config, JSON-able (the record of what a run used)."""
+    out = {}
+    for name in sorted(dir(type(config))):
+        if not name.startswith("_") and isinstance(getattr(type(config), name), property):
+            out[name] = to_jsonable(getattr(config, name))
+    return out
+
+
+def _prepare_options(options: dict[str, Any], dmp: "pi2kcca.Dmp") -> dict[str, Any]:
+    """Options as the Optimizer takes them; a scalar control_cost r means R = r I_M (the
+    command line's form of Eq. (3)'s R)."""
+    out = dict(options)
+    r = out.get("control_cost")
+    if isinstance(r, (int, float)) and not isinstance(r, bool):
+        out["control_cost"] = float(r) * np.eye(dmp.n_basis)
+    return out
+
+
+# The optimiser of a run (runs.py), also made here once per task and algorithm to check the
+# options (check_options).
+def _new_optimizer(task, algorithm: str, seed: int, options: dict[str, Any]):
+    opts = _prepare_options(options, task.dmp)
+    opts.setdefault("exploration", task.exploration)
+    return pi2kcca.Optimizer(task.dmp, task.cost, algorithm=algorithm, seed=seed, **opts)
+
+
+def rollouts_per_iteration(options: dict[str, Any]) -> int:
+    """K, the perturbed roll-outs per iteration that these optimiser options give: their
+    n_rollouts, else the core's default."""
+    return options.get("n_rollouts", pi2kcca.OptimizerConfig().n_rollouts)
+
+
+# --- The plan -------------------------------------------------------------------------------
+
+
+def derive_seed(base_seed: int, task: str, algorithm: str, repeat: int) -> int:
+    """A 64-bit seed from the base seed and the run's names: the same run always gets the same
+    seed, whatever else is run with it and in whatever order."""
+    text = f"pi2kcca-run/{base_seed}/{task}/{algorithm}/{repeat}".encode()
+    return int.from_bytes(hashlib.sha256(text).digest()[:8], "little")
+
+
+@dataclasses.dataclass(frozen=True)
+class RunSpec:
+    """One run of the plan: everything its result depends on."""
+
+    task: TaskSource
+    algorithm: str
+    repeat: int
+    seed: int
+    iterations: int
+    options: tuple[tuple[str, Any], ...]  # optimiser options beyond the defaults, sorted
+    snapshot_iterations: tuple[int, ...]
+
+    @property
+    def key(self) -> str:
+        return f"{self.task.name}/{self.algorithm}/{self.repeat}"
+
+    def file(self, runs_dir: Path) -> Path:
+        return runs_dir / _safe(self.task.name) / self.algorithm / f"repeat-{self.repeat:03d}.json"
+
+    def settings(self) -> dict[str, Any]:
+        """What a stored run must match to be reused by resume."""
+        return to_jsonable({
+            "task": self.task.name, "task_sha256": self.task.sha256,
+            "algorithm": self.algorithm, "repeat": self.repeat, "seed": self.seed,
+            "iterations": self.iterations, "option_overrides": dict(self.options),
+            "snapshot_iterations": list(self.snapshot_iterations),
+        })
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name) or "task"
+
+
+@dataclasses.dataclass
+class ExperimentPlan:
+    """Tasks x algorithms x repeats, with the settings that apply to all of them."""
+
+    tasks: list[TaskSource]
+    algorithms: list[str]
+    repeats: dict[str, int]
+    iterations: dict[str, int]
+    seed: int
+    options: dict[str, Any]
+    figure_iterations: dict[str, int]
+
+    def runs(self) -> list[RunSpec]:
+        options = tuple(sorted(self.options.items()))
+        out = []
+        for task in self.tasks:
+            snapshots = (self.figure_iterations[task.name],)
+            for algorithm in self.algorithms:
+                for repeat in range(self.repeats[task.name]):
+                    out.append(RunSpec(task, algorithm, repeat,
+                                       derive_seed(self.seed, task.name, algorithm, repeat),
+                                       self.iterations[task.name], options, snapshots))
+        return out
+
+    def describe(self) -> dict[str, Any]:
+        return to_jsonable({
+            "tasks": [t.name for t in self.tasks], "algorithms": self.algorithms,
+            "repeats": self.repeats, "iterations": self.iterations, "seed": self.seed,
+            "option_overrides": self.options, "figure_iterations": self.figure_iterations,
+        })
+
+
+def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | None = None,
+              repeats: int | None = None, iterations: int | None = None, seed: int = 0,
+              options: dict[str, Any] | None = None,
+              figure_iterations: dict[str, int] | int | None = None) -> ExperimentPlan:
+    """The plan of an experiment. Defaults: every preset, the four algorithms, each task's own
+    repeats and iterations (the paper's 20 and 80), the paper's figure iterations."""
+    sources = [resolve_task(t) for t in (tasks or default_tasks())]
+    names = [s.name for s in sources]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise ExperimentError(f"task '{duplicates[0]}' is given more than once")
+    algorithms = list(algorithms or ALGORITHMS)
+    for a in algorithms:
+        if a not in ALGORITHMS:
+            raise ExperimentError(
+                f"unknown algorithm '{a}'; expected one of {', '.join(ALGORITHMS)}")
+    if len(set(algorithms)) != len(algorithms):
+        raise ExperimentError("an algorithm is given more than once")
+    if repeats is not None and repeats < 1:
+        raise ExperimentError(f"repeats must be >= 1, got {repeats}")
+    if iterations is not None and iterations < 1:
+        raise ExperimentError(f"iterations must be >= 1, got {iterations}")
+    if seed < 0:
+        raise ExperimentError(f"seed must be >= 0, got {seed}")
+    options = dict(options or {})
+    built = {s.name: task_of(s) for s in sources}
+    reps = {n: repeats or built[n].repeats for n in names}
+    its = {n: iterations or built[n].iterations for n in names}
+    figs = {}
+    for n in names:
+        if isinstance(figure_iterations, int):
+            wanted = figure_iterations
+        elif isinstance(figure_iterations, dict) and n in figure_iterations:
+            wanted = figure_iterations[n]
+        else:
+            # A task-space twin shows the iteration of the paper's task it is the twin of.
+            wanted = PAPER_FIGURE_ITERATION.get(n, PAPER_FIGURE_ITERATION.get(
+                n.removesuffix("-task"), its[n]))
+        if wanted < 0:
+            raise ExperimentError(f"figure iteration must be >= 0, got {wanted}")
+        given = isinstance(figure_iterations, int) or (
+            isinstance(figure_iterations, dict) and n in figure_iterations)
+        if given and wanted > its[n]:
+            raise ExperimentError(f"figure iteration {wanted} for '{n}' is beyond its "
+                                  f"{its[n]} iterations")
+        # A short experiment (e.g. a test with 5 iterations) shows its last iteration instead
+        # of the paper's (a default, not a request).
+        figs[n] = min(wanted, its[n])
+    if isinstance(figure_iterations, dict):
+        stray = sorted(set(figure_iterations) - set(names))
+        if stray:
+            raise ExperimentError(f"figure iteration given for '{stray[0]}', which is not run")
+    # Check the options once here, in the parent, so that a bad value is one clear error and
+    # not a failure in every worker.
+    for task in built.values():
+        for a in algorithms:
+            check_options(task, a, options)
+    return ExperimentPlan(sources, algorithms, reps, its, seed, options, figs)
+
+
+def check_options(task, algorithm: str, options: dict[str, Any]) -> None:
+    """ExperimentError (one line) unless the optimiser accepts these options on this task."""
+    unknown = sorted(set(options) - set(optimizer_option_defaults()) - {"exploration"})
+    if unknown:
+        raise ExperimentError(f"unknown optimiser option '{unknown[0]}'")
+    try:
+        _new_optimizer(task, algorithm, 0, options)
+    except (TypeError, ValueError, RuntimeError) as error:
+        raise ExperimentError(f"bad optimiser option: {error}") from None
