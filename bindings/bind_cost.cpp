@@ -80,7 +80,14 @@ void bind_cost(py::module_& m) {
       .def_readwrite("acceleration", &CostWeights::acceleration)
       .def_readwrite("forcing", &CostWeights::forcing)
       .def_readwrite("via", &CostWeights::via)
-      .def_readwrite("end", &CostWeights::end);
+      .def_readwrite("end", &CostWeights::end)
+      // (Also what the type stubs show as the default of ViaPointCost's weights.)
+      .def("__repr__", [](const CostWeights& w) {
+        std::ostringstream out;
+        out << "CostWeights(acceleration=" << w.acceleration << ", forcing=" << w.forcing
+            << ", via=" << w.via << ", end=" << w.end << ")";
+        return out.str();
+      });
 
   py::class_<ViaPoint>(m, "ViaPoint", "A joint-space via point: position (D,) at time (s).")
       .def(py::init([](double time, const py::object& position) {

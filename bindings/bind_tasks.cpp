@@ -43,6 +43,13 @@ py::object optional_position(const std::optional<Eigen::Vector3d>& p) {
 }  // namespace
 
 void bind_tasks(py::module_& m) {
+  // Task is registered before the functions that take or return it, so that their signatures
+  // (and the type stubs made from them) name it rather than the C++ type pi2kcca::Task.
+  py::class_<Task> task(m, "Task",
+                        "A via-point task (the paper's Section 5): robot and chain, start, end "
+                        "and via points (Cartesian points already through IK), the demonstration "
+                        "and its DMP, the cost of Eq. (17), and the learning protocol's "
+                        "defaults. Constant.");
   m.def("task_names", &task_names, "Names of the preset tasks (the paper's three), sorted.");
   m.def("preset_toml", &preset_toml, py::arg("name"),
         "The TOML text of a preset task, ready to copy and edit (embedded in the library at "
@@ -186,10 +193,7 @@ void bind_tasks(py::module_& m) {
                ", end_error_mm=" + std::string(py::repr(py::float_(r.end_error_mm))) + ")";
       });
 
-  py::class_<Task>(m, "Task",
-                   "A via-point task (the paper's Section 5): robot and chain, start, end and via "
-                   "points (Cartesian points already through IK), the demonstration and its DMP, "
-                   "the cost of Eq. (17), and the learning protocol's defaults. Constant.")
+  task
       // Building a task (IK of its points, the DMP fit) takes up to ~0.1 s: without the GIL.
       .def_static("from_toml", &Task::from_toml, py::arg("text"), py::arg("base_dir") = ".",
                   py::arg("source") = "task TOML", py::call_guard<py::gil_scoped_release>(),
