@@ -89,7 +89,7 @@ def main():
         report(f"Python DmpRollout.{name} K=10 D=3 N=501", figure)
         print(f"{'':<52} {figure[0] / copies[0]:10.2f} x the numpy copy (goal <= 1.5)")
 
-    # Success tracking and the mean's cost, once per iteration of every run (experiment.py):
+    # Success tracking and the mean's cost, once per iteration of every run (runs.py):
     # against the step above, what following a run in millimetres costs.
     task = pi2kcca.load_task("scara-two-via-task")
     optimizer = pi2kcca.Optimizer(task.dmp, task.cost, exploration=task.exploration)

@@ -30,7 +30,7 @@ import re
 import numpy as np
 
 import pi2kcca
-from pi2kcca import experiment
+from pi2kcca import paper, plan, runs, task_files
 
 WEIGHTS = (1e13, 1e14, 1e15, 1e16)
 SCALES = (0.1, 0.3, 1.0, 3.0, 10.0, 30.0)
@@ -38,20 +38,20 @@ SEEDS, BASE_SEED = 5, 1000
 
 
 def variant(name: str, keys: tuple[str, ...], weight: float,
-            exploration: float) -> experiment.TaskSource:
+            exploration: float) -> task_files.TaskSource:
     """The preset with the cost weights ``keys`` set to ``weight`` and its exploration
     replaced."""
     text = pi2kcca.preset_toml(name)
     for key, value in [(k, weight) for k in keys] + [("exploration", exploration)]:
         text, n = re.subn(rf"(?m)^{key} = \S+", f"{key} = {value:g}", text)
         assert n == 1, key
-    return experiment.TaskSource(name, text, ".", name)
+    return task_files.TaskSource(name, text, ".", name)
 
 
 def one(job):
     source, algorithm, seed = job
-    record = experiment.execute_run(experiment.RunSpec(source, algorithm, 0, seed, 80, (), ()))
-    task = experiment.task_of(source)
+    record = runs.execute_run(plan.RunSpec(source, algorithm, 0, seed, 80, (), ()))
+    task = task_files.task_of(source)
     t = task.tolerances
     relative = max(max(record["via_errors_mm"]) / t.via_mm, record["end_error_mm"] / t.end_mm)
     return record["success"]["at_end"], relative
@@ -64,12 +64,12 @@ def checks() -> None:
         print(f"{name}: the demonstration's cost parts: " +
               ", ".join(f"{k} {v:.3g}" for k, v in parts.items()))
     name = "sawyer-one-via-task"
-    seeds = [experiment.derive_seed(BASE_SEED, name, "pi2_cma", r) for r in range(SEEDS)]
+    seeds = [plan.derive_seed(BASE_SEED, name, "pi2_cma", r) for r in range(SEEDS)]
     print(f"\n{name}: limit violations (position + velocity stretches) per run, and the via "
           f"error (mm), of {SEEDS} tuning seeds after 80 iterations")
     for exploration in (30000.0, pi2kcca.load_task(name).exploration):
         for weight in (0.0, 1e10, 1e12, 1e14):
-            task = experiment.task_of(variant(name, ("joint_limits", "velocity_limits"), weight,
+            task = task_files.task_of(variant(name, ("joint_limits", "velocity_limits"), weight,
                                                   exploration))
             for algorithm in ("pi2", "pi2_cma"):
                 violations, via = [], []
@@ -114,11 +114,11 @@ def main() -> None:
         default = pi2kcca.load_task(twin if twin in pi2kcca.task_names() else name).exploration
         pairs = [(w, default * s) for w in WEIGHTS for s in SCALES]
         jobs = [(variant(name, ("via", "end"), w, e), a,
-                 experiment.derive_seed(BASE_SEED, name, a, r))
-                for w, e in pairs for a in experiment.ALGORITHMS for r in range(SEEDS)]
+                 plan.derive_seed(BASE_SEED, name, a, r))
+                for w, e in pairs for a in paper.ALGORITHMS for r in range(SEEDS)]
         with concurrent.futures.ProcessPoolExecutor(args.workers) as pool:
             results = list(pool.map(one, jobs, chunksize=4))
-        per = len(experiment.ALGORITHMS) * SEEDS
+        per = len(paper.ALGORITHMS) * SEEDS
         scores = {}
         print(f"\n{name}: successes of {per} runs (4 algorithms x {SEEDS} seeds), median "
               "largest error / tolerance")
