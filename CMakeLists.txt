@@ -38,8 +38,12 @@ endif()
 # C++ and Python suites this way; the Python module needs libasan preloaded into the interpreter.
 option(PI2KCCA_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 if(PI2KCCA_SANITIZE)
+  # -O1, as ASan's documentation advises: the Debug build's -O0 Eigen made the sanitized tests
+  # 100x slower than Release (a 10,000-iteration test took 348 s against 3 s). Eigen's
+  # assertions stay on (no NDEBUG), and ASan and UBSan instrument the code before it is
+  # optimised, so they check the same accesses and operations.
   add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
-                      -fno-omit-frame-pointer)
+                      -fno-omit-frame-pointer -O1)
   add_link_options(-fsanitize=address,undefined)
   # Under ASan Eigen switches to its own offset allocator, but Debian's orocos KDL was built with
   # plain malloc/free and 16-byte alignment: blocks then cross the boundary and are freed wrongly

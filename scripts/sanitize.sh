@@ -1,18 +1,17 @@
 #!/usr/bin/env bash
 # Runs every C++ and Python test with AddressSanitizer and UndefinedBehaviorSanitizer (the CMake
-# option PI2KCCA_SANITIZE): the C++ core, gtest suite and demo in build/asan through CTest, then
-# the Python module, built the same way into its own virtual environment .venv-asan, through
-# pytest. Exits non-zero on any failing test and on any sanitizer report, also one in a child
-# process (the CLI's subprocesses, the worker pools, Ray's workers).
+# option PI2KCCA_SANITIZE): one build in build/asan of the C++ core, the gtest suite, the demo
+# and the Python module; the C++ tests through CTest, then the Python suite through pytest in
+# its own virtual environment .venv-asan. Exits non-zero on any failing test and on any
+# sanitizer report, also one in a child process (the CLI's subprocesses, the worker pools,
+# Ray's workers).
 #
 #   bash scripts/setup.sh      # once: the system packages
 #   bash scripts/sanitize.sh   # then this; extra arguments go to pytest, e.g. -x -k kcca
 #
-# Both builds are Debug: besides the sanitizers that turns on Eigen's own assertions (index
-# bounds, matching sizes, and the allocation guard of the allocation-free tests, which are
-# no-ops under NDEBUG), at the price of slower tests. From scratch it takes about 18 minutes on
-# the 2-core development machine (C++ build and tests 6, the Python module 4, pytest 8), and
-# longer on a loaded one.
+# The build is Debug at -O1 (CMakeLists.txt): besides the sanitizers, Debug turns on Eigen's
+# own assertions (index bounds, matching sizes, and the allocation guard of the
+# allocation-free tests, which are no-ops under NDEBUG).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 # The whole script is one block, which bash reads before running it: safe to edit during a run.
@@ -44,10 +43,43 @@ check_reports() {
   exit 1
 }
 
-# --- C++: the core, the gtest suite and the demo, with the leak checker ----------------------
+# --- One build of everything: the core, the gtest suite, the demo and the Python module -------
+# The Python module is built in the same CMake tree as the C++ tests (PI2KCCA_BUILD_PYTHON, with
+# .venv-asan's interpreter and pybind11), not by pip: the core is then compiled once, not twice.
+# .venv-asan gets the package's dependencies from pyproject.toml; the package itself is the
+# source tree's python/pi2kcca with the sanitized module beside it, staged in build/asan/python
+# and put on .venv-asan's path by a .pth file.
+[ -x .venv-asan/bin/python ] || "$PYTHON" -m venv .venv-asan
+.venv-asan/bin/python -m pip install -q --upgrade pip
+# (A pi2kcca installed there by an earlier version of this script would shadow the staged one.)
+.venv-asan/bin/python -m pip uninstall -q -y pi2kcca 2>/dev/null || true
+.venv-asan/bin/python -c 'import tomllib' 2>/dev/null || .venv-asan/bin/python -m pip install -q tomli
+requirements="$PWD/build/asan-requirements.txt"
+mkdir -p build
+.venv-asan/bin/python - "$requirements" <<'PY'
+import sys
+try:
+    import tomllib
+except ImportError:  # Python < 3.11
+    import tomli as tomllib
+project = tomllib.load(open("pyproject.toml", "rb"))
+requires = project["build-system"]["requires"] + project["project"]["dependencies"]
+for extra in ("test", "ray"):
+    requires += project["project"]["optional-dependencies"][extra]
+skip = ("scikit-build-core", "pybind11-stubgen")  # not needed: CMake builds, no stubs
+open(sys.argv[1], "w").write("".join(r + "\n" for r in requires if not r.startswith(skip)))
+PY
+.venv-asan/bin/python -m pip install -q -r "$requirements"
+echo "sanitize: .venv-asan has the dependencies (after $SECONDS s)"
+
 nice -n 10 cmake -S . -B build/asan -G Ninja -DCMAKE_BUILD_TYPE=$BUILD_TYPE \
-  -DPI2KCCA_SANITIZE=ON -DPI2KCCA_BUILD_BENCHMARKS=OFF
+  -DPI2KCCA_SANITIZE=ON -DPI2KCCA_BUILD_BENCHMARKS=OFF -DPI2KCCA_BUILD_PYTHON=ON \
+  -DPython_EXECUTABLE="$PWD/.venv-asan/bin/python" \
+  -Dpybind11_DIR="$(.venv-asan/bin/python -m pybind11 --cmakedir)"
 nice -n 10 cmake --build build/asan -j "$JOBS"
+echo "sanitize: built (after $SECONDS s)"
+
+# --- C++: the gtest suite and the demo, with the leak checker ---------------------------------
 # SANITIZE_CTEST_EXCLUDE (a CTest regex) leaves tests out, e.g. while one is being fixed.
 exclude=${SANITIZE_CTEST_EXCLUDE:-'^$'}
 # (A UBSan report here fails its test by the exit status; the tests with a pass expression, the
@@ -58,18 +90,20 @@ check_reports "the C++ tests"
 [ -z "${cpp_failed:-}" ] || { echo "sanitize: C++ tests failed" >&2; exit 1; }
 echo "sanitize: the C++ tests ran clean (after $SECONDS s)"
 
-# --- Python: the module built with the sanitizers, in .venv-asan -----------------------------
-[ -x .venv-asan/bin/python ] || "$PYTHON" -m venv .venv-asan
-.venv-asan/bin/python -m pip install -q --upgrade pip
-CMAKE_BUILD_PARALLEL_LEVEL=$JOBS nice -n 10 .venv-asan/bin/python -m pip install -q ".[test,ray]" \
-  -C cmake.define.PI2KCCA_SANITIZE=ON -C cmake.build-type=$BUILD_TYPE -C build-dir=build/py-asan
-echo "sanitize: the Python module is built (after $SECONDS s)"
+# --- Python: the package with the sanitized module, in .venv-asan ---------------------------
+staged="$PWD/build/asan/python"
+rm -rf "$staged"
+mkdir -p "$staged"
+cp -r python/pi2kcca "$staged/"
+rm -f "$staged"/pi2kcca/_core*.so  # a developer's own build, if any
+cp build/asan/bindings/_core*.so "$staged/pi2kcca/"
+site=$(.venv-asan/bin/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))')
+echo "$staged" > "$site/pi2kcca_sanitized.pth"
 
 # GCC's UBSan runtime, loaded beside ASan's, hands its log_path to ASan's runtime (they export
 # the same function) and keeps printing to stderr, which a test capturing a child's output hides.
 # So every Python process of this venv calls UBSan's own copy at start-up (a .pth line runs when
 # the interpreter starts; it does nothing without PI2KCCA_UBSAN_LOG_PATH).
-site=$(.venv-asan/bin/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))')
 hook='import os, ctypes; p = os.environ.get("PI2KCCA_UBSAN_LOG_PATH"); p and '
 hook+='ctypes.CDLL("libubsan.so.1").__sanitizer_set_report_path(p.encode())'
 echo "$hook" > "$site/pi2kcca_ubsan_log_path.pth"
