@@ -78,6 +78,21 @@ def main():
         print(f"{'':<52} {figures['pi2_cma'][0] / figures['pi2'][0]:10.2f} x PI^2's step"
               + (" (goal <= 3)" if m == 100 else ""))
 
+    # The cost per roll-out as K grows (issue 16, item 21: goal K = 200 within 1.2x K = 100).
+    # Measured 2026-12-17: flat up to K = 100, then a step (not a slope) where the K x D x N
+    # buffers outgrow a core's L2 cache (docs/hardening.md).
+    per_rollout = {}
+    for k in (10, 100, 200, 400):
+        for a in ("pi2", "pi2_cma"):
+            step = pi2kcca.Optimizer(scara.dmp, scara.cost, algorithm=a, n_rollouts=k,
+                                     exploration=scara.exploration)
+            median, q1, q3 = measure(step.step, max(2, 1000 // k), 11)
+            per_rollout[a, k] = median / k
+            report(f"Python Optimizer.step {a} K={k}, per roll-out", (median / k, q1 / k, q3 / k))
+    for a in ("pi2", "pi2_cma"):
+        print(f"{'':<52} {per_rollout[a, 200] / per_rollout[a, 100]:10.2f} x K=100's per "
+              f"roll-out, {a} (goal <= 1.2)")
+
     # Reading a roll-out's buffers (issue 16, item 22: goal each <= 1.5x a numpy copy of the
     # same (K, N, D) data), interleaved with that copy so that both see the same load.
     roller.run(rng.normal(0, 20, size=(10, 3, 10)))
