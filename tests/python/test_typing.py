@@ -85,7 +85,7 @@ def test_the_stubs_show_no_raw_cpp_types(installed):
 def page_module(page: Path) -> str:
     """A page's Python blocks in order, as one module (they run in one namespace)."""
     text = page.read_text(encoding="utf-8")
-    return "\n".join(m.group(1) for m in re.finditer(r"^```python\n(.*?)^```", text, re.M | re.S))
+    return "\n".join(m.group(1) for m in re.finditer(r"^```python\n(.*?)^```", text, re.MULTILINE | re.DOTALL))
 
 
 def test_mypy_accepts_the_documentation_examples(installed, tmp_path):
@@ -99,7 +99,7 @@ def test_mypy_accepts_the_documentation_examples(installed, tmp_path):
     result = subprocess.run(
         [sys.executable, "-m", "mypy", "--cache-dir", str(tmp_path / "cache"),
          "--no-color-output", *map(str, files)],
-        capture_output=True, text=True, env=installed_env(), cwd=tmp_path)
+        capture_output=True, text=True, env=installed_env(), cwd=tmp_path, check=False)
     assert result.returncode == 0, result.stdout + result.stderr
 
 
@@ -114,7 +114,7 @@ def test_mypy_sees_a_wrong_call_in_an_example(installed, tmp_path):
     result = subprocess.run(
         [sys.executable, "-m", "mypy", "--cache-dir", str(tmp_path / "cache"),
          "--no-color-output", str(bad)],
-        capture_output=True, text=True, env=installed_env(), cwd=tmp_path)
+        capture_output=True, text=True, env=installed_env(), cwd=tmp_path, check=False)
     assert result.returncode == 1, result.stdout + result.stderr
     assert '"Task" has no attribute "no_such_attribute"' in result.stdout
     assert 'Argument 1 to "TimeGrid" has incompatible type "str"' in result.stdout
