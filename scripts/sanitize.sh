@@ -54,8 +54,7 @@ check_reports() {
 # (A pi2kcca installed there by an earlier version of this script would shadow the staged one.)
 .venv-asan/bin/python -m pip uninstall -q -y pi2kcca 2>/dev/null || true
 .venv-asan/bin/python -c 'import tomllib' 2>/dev/null || .venv-asan/bin/python -m pip install -q tomli
-requirements="$PWD/build/asan-requirements.txt"
-mkdir -p build
+requirements="$PWD/build/asan-requirements.txt"  # (build/ exists: $reports is in it)
 .venv-asan/bin/python - "$requirements" <<'PY'
 import sys
 try:

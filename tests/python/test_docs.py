@@ -9,9 +9,7 @@
 - C++ blocks are compiled and run by CTest (`docs.cpp_examples`, tests/cpp/docs_examples.py).
 """
 
-import re
 import shlex
-from pathlib import Path
 
 import matplotlib
 import pytest
@@ -19,24 +17,12 @@ import pytest
 import pi2kcca
 from pi2kcca import cli
 
+from doc_pages import PAGES, ROOT, blocks, python_blocks
+
 try:
     import tomllib
 except ImportError:  # Python < 3.11
     import tomli as tomllib
-
-ROOT = Path(__file__).resolve().parents[2]
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-
-
-def blocks(page: Path, language: str):
-    """(first line, code) of each ```LANGUAGE block of a page."""
-    text = page.read_text(encoding="utf-8")
-    fence = re.compile(rf"^```{language}\n(.*?)^```", re.M | re.S)
-    return [(text[:m.start()].count("\n") + 2, m.group(1)) for m in fence.finditer(text)]
-
-
-def python_blocks(page: Path):
-    return blocks(page, "python")
 
 
 def test_the_pages_have_python_blocks():

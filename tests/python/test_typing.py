@@ -11,15 +11,13 @@ developer's PYTHONPATH=python) does not stand in for it.
 
 import ast
 import os
-import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+from doc_pages import PAGES, python_blocks
 
 
 def installed_env() -> dict[str, str]:
@@ -49,29 +47,27 @@ def test_the_installed_package_is_marked_typed(installed):
     assert (installed / "py.typed").is_file()
 
 
+def names_defined(body: list[ast.stmt]) -> set[str]:
+    """The classes, functions and assigned names of a module's or a class's body."""
+    names = {n.name for n in body if isinstance(n, (ast.ClassDef, ast.FunctionDef))}
+    names |= {t.id for n in body if isinstance(n, ast.Assign)
+              for t in n.targets if isinstance(t, ast.Name)}
+    names |= {n.target.id for n in body
+              if isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name)}
+    return names
+
+
 def test_the_stubs_name_every_public_name_of_the_module(stub):
     import pi2kcca._core as core
 
-    defined = {node.name for node in stub.body
-               if isinstance(node, (ast.ClassDef, ast.FunctionDef))}
-    defined |= {target.id for node in stub.body if isinstance(node, ast.Assign)
-                for target in node.targets if isinstance(target, ast.Name)}
-    defined |= {node.target.id for node in stub.body
-                if isinstance(node, ast.AnnAssign) and isinstance(node.target, ast.Name)}
     public = {name for name in dir(core) if not name.startswith("_")}
-    assert public - defined == set()
+    assert public - names_defined(stub.body) == set()
     # Every class's public methods and properties, too.
     classes = {node.name: node for node in stub.body if isinstance(node, ast.ClassDef)}
     missing = []
     for name in sorted(public & classes.keys()):
-        members = {m.name for m in classes[name].body
-                   if isinstance(m, (ast.FunctionDef, ast.ClassDef))}
-        members |= {t.id for m in classes[name].body if isinstance(m, ast.Assign)
-                    for t in m.targets if isinstance(t, ast.Name)}
-        members |= {m.target.id for m in classes[name].body
-                    if isinstance(m, ast.AnnAssign) and isinstance(m.target, ast.Name)}
         ours = {a for a in vars(getattr(core, name)) if not a.startswith("_")}
-        missing += [f"{name}.{a}" for a in sorted(ours - members)]
+        missing += [f"{name}.{a}" for a in sorted(ours - names_defined(classes[name].body))]
     assert missing == []
 
 
@@ -84,8 +80,15 @@ def test_the_stubs_show_no_raw_cpp_types(installed):
 
 def page_module(page: Path) -> str:
     """A page's Python blocks in order, as one module (they run in one namespace)."""
-    text = page.read_text(encoding="utf-8")
-    return "\n".join(m.group(1) for m in re.finditer(r"^```python\n(.*?)^```", text, re.MULTILINE | re.DOTALL))
+    return "\n".join(code for _, code in python_blocks(page))
+
+
+def mypy(paths: list[Path], folder: Path) -> subprocess.CompletedProcess:
+    """mypy on these files, against the installed package, with a cache in ``folder``."""
+    return subprocess.run(
+        [sys.executable, "-m", "mypy", "--cache-dir", str(folder / "cache"),
+         "--no-color-output", *map(str, paths)],
+        capture_output=True, text=True, env=installed_env(), cwd=folder, check=False)
 
 
 def test_mypy_accepts_the_documentation_examples(installed, tmp_path):
@@ -96,10 +99,7 @@ def test_mypy_accepts_the_documentation_examples(installed, tmp_path):
             files.append(tmp_path / f"{page.stem.lower()}_examples.py")
             files[-1].write_text(code, encoding="utf-8")
     assert len(files) >= 2  # README.md and docs/tasks.md at least
-    result = subprocess.run(
-        [sys.executable, "-m", "mypy", "--cache-dir", str(tmp_path / "cache"),
-         "--no-color-output", *map(str, files)],
-        capture_output=True, text=True, env=installed_env(), cwd=tmp_path, check=False)
+    result = mypy(files, tmp_path)
     assert result.returncode == 0, result.stdout + result.stderr
 
 
@@ -111,10 +111,7 @@ def test_mypy_sees_a_wrong_call_in_an_example(installed, tmp_path):
                    "task = pi2kcca.load_task('scara-two-via')\n"
                    "task.no_such_attribute\n"
                    "pi2kcca.TimeGrid('five seconds', 0.01)\n", encoding="utf-8")
-    result = subprocess.run(
-        [sys.executable, "-m", "mypy", "--cache-dir", str(tmp_path / "cache"),
-         "--no-color-output", str(bad)],
-        capture_output=True, text=True, env=installed_env(), cwd=tmp_path, check=False)
+    result = mypy([bad], tmp_path)
     assert result.returncode == 1, result.stdout + result.stderr
     assert '"Task" has no attribute "no_such_attribute"' in result.stdout
     assert 'Argument 1 to "TimeGrid" has incompatible type "str"' in result.stdout
