@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -110,25 +111,58 @@ TEST(Dmp, FitReproducesMinimumJerkDemonstration) {
   EXPECT_LT(rms, 5e-4 * 1.1796);
 }
 
+// K = 4 integrates all N steps in one span; K = 37 (111 columns: a partial block of 3) and
+// K = 250 in spans of 73 and 16 steps (dmp.cpp), whose state must carry over exactly.
 TEST(Dmp, BatchedRolloutMatchesSingleRolloutsAndAllocatesNothing) {
   const TimeGrid grid(5.0, 0.01);
   const Dmp dmp(vec({0.1, -0.2, 0.3}), vec({0.7, 1.2, 0.3}), 5.0);
-  const int K = 4, D = 3, M = dmp.n_basis();
-  Eigen::MatrixXd weights = Eigen::MatrixXd::Random(M, K * D) * 50.0;
-  DmpRollout roller(dmp, grid, K);
-  Eigen::internal::set_is_malloc_allowed(false);
-  roller.run(weights);
-  roller.run(weights);
-  Eigen::internal::set_is_malloc_allowed(true);
-  for (int k = 0; k < K; ++k) {
-    const Eigen::MatrixXd w = weights.middleCols(k * D, D).transpose();  // D x M
-    const pi2kcca::Trajectory single = dmp.rollout(w, grid);
-    for (int d = 0; d < D; ++d) {
-      EXPECT_EQ((roller.positions().col(k * D + d) - single.positions.col(d)).norm(), 0.0);
-      EXPECT_EQ((roller.accelerations().col(k * D + d) - single.accelerations.col(d)).norm(), 0.0);
+  const int D = 3, M = dmp.n_basis();
+  for (const int K : {4, 37, 250}) {
+    SCOPED_TRACE("K = " + std::to_string(K));
+    Eigen::MatrixXd weights = Eigen::MatrixXd::Random(M, K * D) * 50.0;
+    DmpRollout roller(dmp, grid, K);
+    Eigen::internal::set_is_malloc_allowed(false);
+    roller.run(weights);
+    roller.run(weights);
+    Eigen::internal::set_is_malloc_allowed(true);
+    double worst = 0.0;
+    for (int k = 0; k < K; ++k) {
+      const Eigen::MatrixXd w = weights.middleCols(k * D, D).transpose();  // D x M
+      const pi2kcca::Trajectory single = dmp.rollout(w, grid);
+      for (int d = 0; d < D; ++d) {
+        const int c = k * D + d;
+        worst = std::max({worst, (roller.positions().col(c) - single.positions.col(d)).norm(),
+                          (roller.velocities().col(c) - single.velocities.col(d)).norm(),
+                          (roller.accelerations().col(c) - single.accelerations.col(d)).norm(),
+                          (roller.forcing().col(c) - single.forcing.col(d)).norm()});
+      }
     }
+    EXPECT_EQ(worst, 0.0);
+    EXPECT_THROW(roller.run(Eigen::MatrixXd::Zero(M, K * D + 1)), std::invalid_argument);
   }
-  EXPECT_THROW(roller.run(Eigen::MatrixXd::Zero(M, K * D + 1)), std::invalid_argument);
+}
+
+// Weights that change every step but are the same at every step give run()'s movement exactly,
+// in one span (K = 2) and in spans (K = 60).
+TEST(Dmp, TimeVaryingRolloutOfConstantWeightsMatchesRun) {
+  const TimeGrid grid(2.0, 0.01);
+  const Dmp dmp(vec({0.1, -0.2, 0.3}), vec({0.7, 1.2, 0.3}), 2.0);
+  const int D = 3, M = dmp.n_basis(), N = grid.n_steps();
+  for (const int K : {2, 60}) {
+    SCOPED_TRACE("K = " + std::to_string(K));
+    const Eigen::MatrixXd weights = Eigen::MatrixXd::Random(M, K * D) * 50.0;
+    Eigen::MatrixXd varying(M, K * N * D);
+    for (int k = 0; k < K; ++k)
+      for (int n = 0; n < N; ++n) varying.middleCols((k * N + n) * D, D) = weights.middleCols(k * D, D);
+    DmpRollout constant(dmp, grid, K), per_step(dmp, grid, K);
+    constant.run(weights);
+    per_step.run_time_varying(varying);
+    // The forcing is formed as a dot product per step there and as a sum in the hot loop here,
+    // so the two may differ in the last bits; the integration of equal forcing may not.
+    EXPECT_LT((per_step.forcing() - constant.forcing()).cwiseAbs().maxCoeff(),
+              1e-12 * constant.forcing().cwiseAbs().maxCoeff());
+    EXPECT_LT((per_step.positions() - constant.positions()).cwiseAbs().maxCoeff(), 1e-12);
+  }
 }
 
 TEST(Dmp, RolloutSatisfiesEquationOneAtEveryStep) {

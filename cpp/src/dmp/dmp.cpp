@@ -4,6 +4,7 @@
 
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include <algorithm>
 #include <cmath>
 #include <type_traits>
 
@@ -149,7 +150,7 @@ DmpRollout::DmpRollout(const Dmp& dmp, const TimeGrid& grid, int batch_size)
   const int steps = grid.n_steps();
   // Sizes in double first: K D overflowed an int (a segfault) for K near 1e9.
   const double wide = static_cast<double>(batch_size) * n_dofs_;
-  require_workspace(8.0 * wide * (4.0 * steps + dmp.n_basis() + 3.0),
+  require_workspace(8.0 * wide * (4.0 * steps + dmp.n_basis() + 5.0),
                     "a DmpRollout of batch_size " + std::to_string(batch_size) + " (K) x " +
                         std::to_string(n_dofs_) + " joints x " + std::to_string(steps) +
                         " steps");
@@ -194,6 +195,8 @@ DmpRollout::DmpRollout(const Dmp& dmp, const TimeGrid& grid, int batch_size)
   yd_.resize(steps, columns);
   ydd_.resize(steps, columns);
   af_.resize(steps, columns);
+  state_e_.resize(columns);
+  state_v_.resize(columns);
 }
 
 namespace {
@@ -221,19 +224,22 @@ struct PartialBlock {  // the lane count is a constant, so that these compile to
   }
 };
 
-// G blocks of columns from column j through every time step, their state e, v and a_f in
-// registers; the first G - 1 blocks are full, the last is `last` (full or partial). At each step
+// G blocks of columns from column j through steps n_begin .. n_end - 1 of `steps`, their state
+// e, v and a_f in registers (taken from state_e, state_v and row n_begin of af when n_begin > 0,
+// and left there when n_end < steps); the first G - 1 blocks are full, the last is `last` (full
+// or partial). At each step
 // n it records y, yd, ydd, then (unless n is the last step) forms a_f at n + 1 from the basis
 // row and the scaled weights, a_f = sum_i psi_i w_i with the terms added in the order of the
 // basis functions, and takes the exact step of the spring-damper. The G blocks are independent
 // chains, which hides the latency of each step's dependence on the last.
 template <int G, class Last>
 [[gnu::always_inline]] inline void integrate_columns(
-    const Last& last, const StepCoefficients& c, int steps, int basis_size, int columns, int j,
-    const double* __restrict basis, const double* __restrict weights,
-    const double* __restrict goal, const double* __restrict e0, double* __restrict y,
-    double* __restrict yd,
-    double* __restrict ydd, double* __restrict af) {
+    const Last& last, const StepCoefficients& c, int steps, int n_begin, int n_end,
+    int basis_size, int columns, int j, const double* __restrict basis,
+    const double* __restrict weights, const double* __restrict goal,
+    const double* __restrict e0, double* __restrict y, double* __restrict yd,
+    double* __restrict ydd, double* __restrict af, double* __restrict state_e,
+    double* __restrict state_v) {
   using simd::Vec4;
   // Block q of the group starts at column j + 4 q.
   const auto load = [&](int q, const double* p) __attribute__((always_inline)) {
@@ -253,22 +259,24 @@ template <int G, class Last>
       for (int q = 0; q < G; ++q) out[q] = out[q] + b[i] * load(q, w);
     }
   };
+  const std::ptrdiff_t first_row = static_cast<std::ptrdiff_t>(n_begin) * columns;
 #pragma GCC unroll 4
   for (int q = 0; q < G; ++q) {
     g[q] = load(q, goal);
-    e[q] = load(q, e0);
-    v[q] = Vec4{0.0, 0.0, 0.0, 0.0};
+    e[q] = n_begin == 0 ? load(q, e0) : load(q, state_e);
+    v[q] = n_begin == 0 ? Vec4{0.0, 0.0, 0.0, 0.0} : load(q, state_v);
   }
-  // Without weights (time-varying weights) the forcing rows are already in af.
-  if (weights == nullptr) {
+  // Without weights (time-varying weights) the forcing rows are already in af; after the first
+  // span of steps, so is the row this span starts at (the previous span stored it).
+  if (weights == nullptr || n_begin > 0) {
 #pragma GCC unroll 4
-    for (int q = 0; q < G; ++q) af_now[q] = load(q, af);
+    for (int q = 0; q < G; ++q) af_now[q] = load(q, af + first_row);
   } else {
     forcing(0, af_now);
 #pragma GCC unroll 4
     for (int q = 0; q < G; ++q) store(q, af, af_now[q]);
   }
-  for (int n = 0;; ++n) {
+  for (int n = n_begin;; ++n) {
     const std::ptrdiff_t row = static_cast<std::ptrdiff_t>(n) * columns;
 #pragma GCC unroll 4
     for (int q = 0; q < G; ++q) {
@@ -293,43 +301,64 @@ template <int G, class Last>
       e[q] = e_next;
       af_now[q] = af_next[q];
     }
+    if (n + 1 == n_end) {  // the span ends before the movement does: keep the state for the next
+#pragma GCC unroll 4
+      for (int q = 0; q < G; ++q) {
+        store(q, state_e, e[q]);
+        store(q, state_v, v[q]);
+      }
+      break;
+    }
   }
 }
 
 // The hot loop of every rollout (see PI2KCCA_HOT_LOOP). The columns go in blocks of four (the
 // last columns % 4 as a partial block with the same vector operations, so that a column gives
-// the same bits in any batch), and the blocks in groups of up to kGroup, each group through all
-// time steps before the next. The buffers never overlap (__restrict).
+// the same bits in any batch), and the blocks in groups of up to kGroup. The steps go in spans:
+// every group through one span, then every group through the next. A group walking all N steps
+// alone strides through 4 N rows of K D doubles, and from K = 100 to K = 200 (D = 3) the cost
+// per roll-out doubled (issue 16, item 21): at K D = 600 those rows span 2,300 pages, more than
+// a core's TLB holds (likely the cause; this VM exposes no counters to confirm it). A span
+// touches about kSpanBytes. The state carried between spans is stored as doubles, exactly, so
+// the spans change no bit of the result. The buffers never overlap (__restrict).
 PI2KCCA_HOT_LOOP void integrate(const StepCoefficients c, int steps, int basis_size, int columns,
                                 const double* __restrict basis,
                                 const double* __restrict weights, const double* __restrict goal,
                                 const double* __restrict e0, double* __restrict y,
                                 double* __restrict yd, double* __restrict ydd,
-                                double* __restrict af) {
+                                double* __restrict af, double* __restrict state_e,
+                                double* __restrict state_v) {
   constexpr int kGroup = 3;  // 3 x 5 vectors of state: what 16 AVX2 registers hold
+  constexpr std::ptrdiff_t kSpanBytes = 256 * 1024, kMinSpan = 16;
+  const std::ptrdiff_t row_bytes = 4 * 8 * static_cast<std::ptrdiff_t>(std::max(columns, 1));
+  const int span = static_cast<int>(std::max(kMinSpan, kSpanBytes / row_bytes));
   const int lanes = columns % 4;
-  int blocks = (columns + 3) / 4, j = 0;
-  for (; blocks > kGroup; blocks -= kGroup, j += 4 * kGroup)
-    integrate_columns<kGroup>(FullBlock{}, c, steps, basis_size, columns, j, basis, weights, goal,
-                              e0, y, yd, ydd, af);
-  // The last group: 1 to kGroup blocks, the last of them full or with 1 to 3 columns.
-  const auto group = [&](auto size, const auto& last) __attribute__((always_inline)) {
-    integrate_columns<decltype(size)::value>(last, c, steps, basis_size, columns, j, basis,
-                                             weights, goal, e0, y, yd, ydd, af);
-  };
-  const auto with_last = [&](auto size) __attribute__((always_inline)) {
-    switch (lanes) {
-      case 0: return group(size, FullBlock{});
-      case 1: return group(size, PartialBlock<1>{});
-      case 2: return group(size, PartialBlock<2>{});
-      default: return group(size, PartialBlock<3>{});
+  for (int n_begin = 0; n_begin < steps; n_begin += span) {
+    const int n_end = n_begin + std::min(span, steps - n_begin);
+    int blocks = (columns + 3) / 4, j = 0;
+    for (; blocks > kGroup; blocks -= kGroup, j += 4 * kGroup)
+      integrate_columns<kGroup>(FullBlock{}, c, steps, n_begin, n_end, basis_size, columns, j,
+                                basis, weights, goal, e0, y, yd, ydd, af, state_e, state_v);
+    // The last group: 1 to kGroup blocks, the last of them full or with 1 to 3 columns.
+    const auto group = [&](auto size, const auto& last) __attribute__((always_inline)) {
+      integrate_columns<decltype(size)::value>(last, c, steps, n_begin, n_end, basis_size,
+                                               columns, j, basis, weights, goal, e0, y, yd, ydd,
+                                               af, state_e, state_v);
+    };
+    const auto with_last = [&](auto size) __attribute__((always_inline)) {
+      switch (lanes) {
+        case 0: return group(size, FullBlock{});
+        case 1: return group(size, PartialBlock<1>{});
+        case 2: return group(size, PartialBlock<2>{});
+        default: return group(size, PartialBlock<3>{});
+      }
+    };
+    switch (blocks) {
+      case 0: break;  // no columns
+      case 1: with_last(std::integral_constant<int, 1>{}); break;
+      case 2: with_last(std::integral_constant<int, 2>{}); break;
+      default: with_last(std::integral_constant<int, 3>{}); break;
     }
-  };
-  switch (blocks) {
-    case 0: break;  // no columns
-    case 1: with_last(std::integral_constant<int, 1>{}); break;
-    case 2: with_last(std::integral_constant<int, 2>{}); break;
-    default: with_last(std::integral_constant<int, 3>{}); break;
   }
 }
 
@@ -347,7 +376,8 @@ void DmpRollout::run(const Eigen::Ref<const Eigen::MatrixXd>& weights) {
   const StepCoefficients c{phi00_,     phi01_,     phi10_,     phi11_,     hold0_[0],
                            hold0_[1],  hold1_[0],  hold1_[1],  stiffness_, damping_};
   integrate(c, n_steps(), n_basis(), columns, basis_.data(), scaled_weights_.data(), goal_.data(),
-            e0_.data(), y_.data(), yd_.data(), ydd_.data(), af_.data());
+            e0_.data(), y_.data(), yd_.data(), ydd_.data(), af_.data(), state_e_.data(),
+            state_v_.data());
 }
 
 void DmpRollout::run_time_varying(const Eigen::Ref<const Eigen::MatrixXd>& weights) {
@@ -364,7 +394,7 @@ void DmpRollout::run_time_varying(const Eigen::Ref<const Eigen::MatrixXd>& weigh
   const StepCoefficients c{phi00_,     phi01_,     phi10_,     phi11_,     hold0_[0],
                            hold0_[1],  hold1_[0],  hold1_[1],  stiffness_, damping_};
   integrate(c, steps, M, columns, basis_.data(), nullptr, goal_.data(), e0_.data(),
-            y_.data(), yd_.data(), ydd_.data(), af_.data());
+            y_.data(), yd_.data(), ydd_.data(), af_.data(), state_e_.data(), state_v_.data());
 }
 
 }  // namespace pi2kcca

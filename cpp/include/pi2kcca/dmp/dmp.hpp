@@ -141,6 +141,7 @@ class DmpRollout {
   double stiffness_, damping_;        // ydd = -stiffness e - damping v + a_f
   RowMatrixXd scaled_weights_;        // M x (K D): the weights times force_scale_
   RowMatrixXd y_, yd_, ydd_, af_;     // N x (K D)
+  Eigen::RowVectorXd state_e_, state_v_;  // (K D): e and v between spans of steps (dmp.cpp)
 };
 
 }  // namespace pi2kcca
