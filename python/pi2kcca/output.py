@@ -183,6 +183,33 @@ def resume_command(command: str | None, output: str | os.PathLike) -> str | None
     return " ".join(shlex.quote(w) for w in kept + ["--output", str(output)])
 
 
+def _check_plan(plan: Any, path: Path) -> None:
+    """ExperimentError naming plan.json and the entry at fault unless ``plan`` has the layout
+    write_plan gives it: a plan.json edited by hand or cut short by another program must not
+    end in a KeyError."""
+    if not isinstance(plan, dict) or plan.get("format") != PLAN_FORMAT:
+        raise ExperimentError(f"{path} is not a pi2kcca plan")
+    for key, kind in (("kind", str), ("pi2kcca_version", str), ("runs", list)):
+        if not isinstance(plan.get(key), kind):
+            raise ExperimentError(f"{path} is not a complete pi2kcca plan: expected '{key}' "
+                                  f"({kind.__name__}), got {plan.get(key)!r:.60}")
+    if plan["kind"] not in ("reproduce", "sweep"):
+        raise ExperimentError(f"{path}: kind must be 'reproduce' or 'sweep', got "
+                              f"{plan['kind']!r:.60}")
+    if not isinstance(plan.get("description", {}), dict):
+        raise ExperimentError(f"{path}: 'description' must be an object")
+    for i, run in enumerate(plan["runs"]):
+        file = run.get("file") if isinstance(run, dict) else None
+        settings = run.get("settings") if isinstance(run, dict) else None
+        if not (isinstance(run, dict) and isinstance(run.get("key"), str)
+                and isinstance(file, str) and isinstance(settings, dict) and "seed" in settings):
+            raise ExperimentError(f"{path}: runs[{i}] must be an object with 'key', 'file' and "
+                                  f"'settings' (with 'seed'), got {run!r:.80}")
+        if Path(file).is_absolute() or ".." in Path(file).parts:
+            raise ExperimentError(f"{path}: runs[{i}] names the file {file!r:.80}, which is "
+                                  "not inside the folder")
+
+
 def output_status(output: str | os.PathLike) -> dict[str, Any]:
     """What an output folder of ``reproduce`` or ``sweep`` holds, however its writer ended
     (finished, interrupted, killed): from plan.json, each planned run is ``finished`` (a
@@ -201,8 +228,7 @@ def output_status(output: str | os.PathLike) -> dict[str, Any]:
                               "they wrote it)") from None
     except (OSError, ValueError) as error:
         raise ExperimentError(f"cannot read {output / PLAN_FILE}: {error}") from None
-    if not isinstance(plan, dict) or plan.get("format") != PLAN_FORMAT:
-        raise ExperimentError(f"{output / PLAN_FILE} is not a pi2kcca plan")
+    _check_plan(plan, output / PLAN_FILE)
     groups: dict[str, list[dict[str, Any]]] = {
         "finished": [], "missing": [], "unreadable": [], "failed": [], "other_settings": []}
     for run in plan["runs"]:
@@ -232,6 +258,8 @@ def output_status(output: str | os.PathLike) -> dict[str, Any]:
     final = output / final_name
     try:
         written = json.loads(final.read_text(encoding="utf-8"))
+        if not isinstance(written, dict):
+            raise ValueError("not a JSON object")
         if plan["kind"] == "reproduce":
             current = written.get("plan") == plan["description"].get("plan")
         else:

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -24,6 +25,9 @@ from pi2kcca.errors import ExperimentError
 from pi2kcca.files import to_jsonable
 from pi2kcca.paper import ALGORITHMS, PAPER_FIGURE_ITERATION
 from pi2kcca.task_files import TaskSource, default_tasks, resolve_task, task_of
+
+# The most iterations (and repeats, seeds) a run or experiment takes: what task files allow.
+MAX_ITERATIONS = 1_000_000
 
 # Optimiser options that are not plain scalars, or that the runner sets itself.
 _SET_BY_RUNNER = ("algorithm", "seed")
@@ -66,6 +70,8 @@ def _prepare_options(options: dict[str, Any], dmp: "pi2kcca.Dmp") -> dict[str, A
     out = dict(options)
     r = out.get("control_cost")
     if isinstance(r, (int, float)) and not isinstance(r, bool):
+        if not math.isfinite(r):  # inf * I would put inf * 0 = NaN off the diagonal
+            raise ValueError(f"control cost R (control_cost) must be a finite number, got {r}")
         out["control_cost"] = float(r) * np.eye(dmp.n_basis)
     return out
 

@@ -169,6 +169,8 @@ def validate_results(results: dict[str, Any]) -> None:
     """Checks the structure of results.json; ValueError naming the first problem."""
     need, number = _need, (int, float)
 
+    if not isinstance(results, dict):
+        raise ValueError(f"expected a JSON object, got {type(results).__name__}")
     if results.get("format") != RESULTS_FORMAT:
         raise ValueError(f"format is {results.get('format')!r}, not {RESULTS_FORMAT!r}")
     need(results, "format_version", int, "results")
@@ -178,8 +180,13 @@ def validate_results(results: dict[str, Any]) -> None:
     tasks = need(plan, "tasks", list, "plan")
     algorithms = need(plan, "algorithms", list, "plan")
     need(plan, "seed", int, "plan")
+    repeats = need(plan, "repeats", dict, "plan")
+    for t in tasks:
+        if not isinstance(t, str):
+            raise ValueError(f"plan.tasks: expected task names, got {t!r:.60}")
+        need(repeats, t, int, "plan.repeats")
     runs = need(results, "runs", list, "results")
-    expected = sum(plan["repeats"][t] for t in tasks) * len(algorithms)
+    expected = sum(repeats[t] for t in tasks) * len(algorithms)
     if len(runs) != expected:
         raise ValueError(f"runs: {len(runs)} records, expected {expected}")
     for i, run in enumerate(runs):

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
 import math
 import os
 import re
@@ -27,7 +28,8 @@ from pi2kcca.errors import ExperimentError
 from pi2kcca.files import to_jsonable, toml_module, write_json_atomic, write_text_atomic
 from pi2kcca.output import check_output_dir, output_lock, remove_temporary_files, write_plan
 from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS
-from pi2kcca.plan import RunSpec, check_options, derive_seed, optimizer_option_defaults
+from pi2kcca.plan import (MAX_ITERATIONS, RunSpec, check_options, derive_seed,
+                          optimizer_option_defaults)
 from pi2kcca.runs import versions
 from pi2kcca.task_files import TaskSource, default_tasks, resolve_task, task_of
 
@@ -242,6 +244,10 @@ def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
                             ("iterations", iterations, 1)):
         if value is not None and value < low:
             raise SweepError(f"'{key}' must be >= {low}, got {value}", key)
+    for key, value in (("seeds", seeds), ("iterations", iterations)):
+        if value is not None and value > MAX_ITERATIONS:
+            raise SweepError(f"'{key}' must be at most {MAX_ITERATIONS:,} (as task files allow "
+                             f"for iterations), got {value}", key)
 
     allowed = set(optimizer_option_defaults()) | {"exploration", EXPLORATION_SCALE}
 
@@ -486,6 +492,30 @@ def sweep_markdown(results: dict[str, Any], command: str | None = None) -> str:
                              f"{runs} |")
             lines.append("")
     return "\n".join(lines)
+
+
+def load_sweep_results(path: str | os.PathLike) -> dict[str, Any]:
+    """A sweep.json as ``pi2kcca report`` redraws sweep.md from it; ExperimentError naming the
+    file and what is wrong if it is not one (not JSON, another format, keys missing)."""
+    path = Path(path)
+    try:
+        results = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as error:
+        raise ExperimentError(f"cannot read {path}: {error}") from None
+    if not isinstance(results, dict) or results.get("format") != RESULTS_FORMAT:
+        raise ExperimentError(f"{path} is not a pi2kcca sweep result (format "
+                              f"{RESULTS_FORMAT!r})")
+    for key, kind in (("sweep", dict), ("configurations", list), ("runs", list),
+                      ("failed_runs", list), ("ranking", dict), ("versions", dict)):
+        if not isinstance(results.get(key), kind):
+            raise ExperimentError(f"{path} is not a complete sweep result: expected '{key}' "
+                                  f"({kind.__name__}), got {results.get(key)!r:.60}")
+    try:  # the deeper layout is what sweep_markdown reads
+        sweep_markdown(results)
+    except (KeyError, TypeError, AttributeError, ValueError) as error:
+        raise ExperimentError(f"{path} is not a complete sweep result: "
+                              f"{type(error).__name__} {error}") from None
+    return results
 
 
 def write_sweep(results: dict[str, Any], output: str | os.PathLike,

@@ -40,9 +40,12 @@ def resolve_task(name_or_path: str) -> TaskSource:
     if name_or_path in names:
         return _source_of(pi2kcca.preset_toml(name_or_path), ".", name_or_path)
     path = Path(name_or_path)
-    if not path.exists():
+    if not name_or_path or not path.exists():  # (Path('') is '.', which exists)
         raise ExperimentError(
             f"unknown task '{name_or_path}': neither a preset ({', '.join(names)}) nor a file")
+    if path.is_dir():
+        raise ExperimentError(f"the task file {path} is a directory; expected a preset "
+                              f"({', '.join(names)}) or a task file (.toml)")
     try:
         text = path.read_text(encoding="utf-8")
     except OSError as error:
