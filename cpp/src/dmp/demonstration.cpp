@@ -5,8 +5,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <system_error>
 #include <utility>
 
 namespace pi2kcca {
@@ -155,9 +157,28 @@ bool parse_number(const std::string& text, double& value) {
   return end == text.c_str() + text.size();
 }
 
+// A cell as a message shows it: bytes outside printable ASCII as \xNN (a NUL byte, as in a
+// UTF-16 file, cut the message short), and at most 40 of them.
+std::string printable(const std::string& cell) {
+  std::string out;
+  for (size_t i = 0; i < cell.size() && i < 40; ++i) {
+    const auto byte = static_cast<unsigned char>(cell[i]);
+    if (byte >= 0x20 && byte < 0x7f) {
+      out += static_cast<char>(byte);
+    } else {
+      static const char kHex[] = "0123456789abcdef";
+      out += {'\\', 'x', kHex[byte >> 4], kHex[byte & 0xf]};
+    }
+  }
+  return cell.size() > 40 ? out + "..." : out;
+}
+
 }  // namespace
 
 Demonstration load_demonstration_csv(const std::string& path, double dt) {
+  std::error_code no_throw;
+  require(!std::filesystem::is_directory(path, no_throw), "'", path,
+          "' is a directory; expected a demonstration CSV file");
   std::ifstream file(path);
   require(file.good(), "cannot open demonstration CSV '", path, "'");
   std::vector<std::string> names;
@@ -182,7 +203,7 @@ Demonstration load_demonstration_csv(const std::string& path, double dt) {
             " columns (time and one per joint), got ", cells.size());
     for (size_t c = 0; c < cells.size(); ++c)
       require(parse_number(cells[c], values[c]), path, " line ", line_number, ", column ", c + 1,
-              ": '", cells[c], "' is not a number");
+              ": '", printable(cells[c]), "' is not a number");
     times.push_back(values[0]);
     rows.emplace_back(values.begin() + 1, values.end());
   }
