@@ -14,6 +14,15 @@ namespace {
 
 constexpr double kNegligibleActivation = 1e-100;
 
+// Bounds on the gains that keep every roll-out finite. alpha_y and beta_y enter Eq. (1) as the
+// stiffness alpha_y beta_y / tau^2 and damping alpha_y / tau of the transformation system; up to
+// 1e6 each (the paper uses 25 and 6.25) its exact discretisation stays finite, while 1e100
+// overflows it. alpha_x sets the last centre exp(-alpha_x): beyond 100 the widths of the last
+// basis functions (about its gap) square to less than the smallest double, and the activations
+// become 0 / 0.
+constexpr double kMaxGain = 1e6;
+constexpr double kMaxAlphaX = 100.0;
+
 // Centres equally spaced in time over [0, tau], mapped to phase: c_i = exp(-alpha_x t_i / tau).
 // Widths make neighbours intersect at height `overlap`: exp(-(gap/2)^2 / (2 sigma^2)) = overlap.
 void lay_out_basis(int n_basis, double alpha_x, double overlap, Eigen::VectorXd& centres,
@@ -38,8 +47,13 @@ Dmp::Dmp(const Eigen::VectorXd& y0, const Eigen::VectorXd& goal, double tau,
   require(config.n_basis >= 2, "n_basis (M) must be >= 2, got ", config.n_basis);
   require(config.basis_overlap > 0.0 && config.basis_overlap < 1.0,
           "basis_overlap must be in (0, 1), got ", config.basis_overlap);
-  require_finite(config.alpha_x, "alpha_x");
-  require(config.alpha_x > 0.0, "alpha_x must be > 0, got ", config.alpha_x);
+  require(config.alpha_x > 0.0 && config.alpha_x <= kMaxAlphaX, "alpha_x must be in (0, ",
+          kMaxAlphaX, "], got ", config.alpha_x);
+  // Sizes in double first, before anything is allocated: a billion basis functions, or a million
+  // joints times 10,000, is a mistake, not a request for 16 GB.
+  require_workspace(8.0 * (2.0 + static_cast<double>(y0.size())) * config.n_basis,
+                    "a Dmp of n_basis " + std::to_string(config.n_basis) + " (M) x " +
+                        std::to_string(y0.size()) + " joints");
   lay_out_basis(config.n_basis, config.alpha_x, config.basis_overlap, centres_, widths_);
   weights_ = Eigen::MatrixXd::Zero(y0.size(), config.n_basis);
   validate();
@@ -67,12 +81,13 @@ void Dmp::validate() const {
   for (Eigen::Index d = 0; d < y0_.size(); ++d)
     require(std::isfinite(goal_[d] - y0_[d]), "goal - y0 of joint ", d,
             " overflows a double: y0 = ", y0_[d], ", goal = ", goal_[d]);
-  require_finite(alpha_y_, "alpha_y");
-  require_finite(beta_y_, "beta_y");
-  require(alpha_y_ > 0.0, "alpha_y must be > 0, got ", alpha_y_);
-  require(beta_y_ > 0.0, "beta_y must be > 0, got ", beta_y_);
-  require_finite(alpha_x_, "alpha_x");
-  require(alpha_x_ > 0.0, "alpha_x must be > 0, got ", alpha_x_);
+  // The comparisons are false for NaN, so NaN is refused too.
+  require(alpha_y_ > 0.0 && alpha_y_ <= kMaxGain, "alpha_y must be in (0, ", kMaxGain, "], got ",
+          alpha_y_);
+  require(beta_y_ > 0.0 && beta_y_ <= kMaxGain, "beta_y must be in (0, ", kMaxGain, "], got ",
+          beta_y_);
+  require(alpha_x_ > 0.0 && alpha_x_ <= kMaxAlphaX, "alpha_x must be in (0, ", kMaxAlphaX,
+          "], got ", alpha_x_);
   require(centres_.size() >= 2, "n_basis (M) must be >= 2, got ", centres_.size());
   require_size(widths_, centres_.size(), "widths");
   require_finite(centres_, "centres");

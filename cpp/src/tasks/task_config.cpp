@@ -470,15 +470,17 @@ TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
                   " time steps is too much to fit (steps x n_basis^2 = ", work, ", at most ",
                   kMaxTaskFitWork, "): use fewer basis functions or a coarser dt");
     }
-    const auto positive = [&s](const char* key) {
+    // The bounds of Dmp::validate (dmp.cpp), checked here too so that the message points at
+    // the key: gains up to 1e6 and alpha_x up to 100 keep every roll-out finite.
+    const auto bounded = [&s](const char* key, double upper) {
       const std::optional<double> value = s.optional_number(key);
-      if (value && *value <= 0.0)
-        s.fail_at(s.node(key), s.key_name(key), " must be > 0, got ", *value);
+      if (value && !(*value > 0.0 && *value <= upper))
+        s.fail_at(s.node(key), s.key_name(key), " must be in (0, ", upper, "], got ", *value);
       return value;
     };
-    if (const auto v = positive("alpha_y")) config.dmp.alpha_y = *v;
-    if (const auto v = positive("beta_y")) config.dmp.beta_y = *v;
-    if (const auto v = positive("alpha_x")) config.dmp.alpha_x = *v;
+    if (const auto v = bounded("alpha_y", 1e6)) config.dmp.alpha_y = *v;
+    if (const auto v = bounded("beta_y", 1e6)) config.dmp.beta_y = *v;
+    if (const auto v = bounded("alpha_x", 100.0)) config.dmp.alpha_x = *v;
     if (const auto v = s.optional_number("basis_overlap")) {
       if (*v <= 0.0 || *v >= 1.0)
         s.fail_at(s.node("basis_overlap"), "[dmp] basis_overlap must be in (0, 1), got ", *v);

@@ -111,12 +111,12 @@ def dmp_api_cases(corpus: Corpus) -> None:
     scalar_family(corpus, cls, "Dmp(n_basis)", lambda v: pi2kcca.Dmp(y0, goal, 1.0, n_basis=v),
                   ("n_basis",), integer=True)
     scalar_family(corpus, cls, "Dmp(alpha_y)", lambda v: pi2kcca.Dmp(y0, goal, 1.0, alpha_y=v),
-                  ("alpha_y",), accepted=lambda v: v > 0)
+                  ("alpha_y",), accepted=lambda v: 0 < v <= 1e6)
     scalar_family(corpus, cls, "Dmp(beta_y)", lambda v: pi2kcca.Dmp(y0, goal, 1.0, beta_y=v),
-                  ("beta_y",), accepted=lambda v: v > 0, optional=True)
+                  ("beta_y",), accepted=lambda v: 0 < v <= 1e6, optional=True)
     # (A phase decaying so fast that the basis widths underflow to 0 is refused too.)
     scalar_family(corpus, cls, "Dmp(alpha_x)", lambda v: pi2kcca.Dmp(y0, goal, 1.0, alpha_x=v),
-                  ("alpha_x",), accepted=lambda v: 0 < v < 1e3)
+                  ("alpha_x",), accepted=lambda v: 0 < v <= 100)
     scalar_family(corpus, cls, "Dmp(basis_overlap)",
                   lambda v: pi2kcca.Dmp(y0, goal, 1.0, basis_overlap=v), ("basis_overlap",),
                   accepted=lambda v: 0 < v < 1)
