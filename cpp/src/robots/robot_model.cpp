@@ -3,7 +3,9 @@
 #include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
 
+#include <cctype>
 #include <cmath>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <limits>
@@ -135,6 +137,79 @@ size_t invalid_utf8_offset(const std::string& text) {
   return std::string::npos;
 }
 
+// Elements nested deeper than this are refused before urdfdom sees the document: TinyXML parses
+// them recursively, so 5,000 levels (55 kB) overflowed a thread's 1 MiB stack and 20,000 levels
+// took minutes. A URDF nests four levels (robot, link, visual, geometry, box: five).
+constexpr int kMaxXmlDepth = 100;
+
+struct XmlShape {
+  std::vector<std::string> roots;  // the names of the top-level elements, in order
+};
+
+bool is_name_start(char c) {
+  return std::isalpha(static_cast<unsigned char>(c)) || c == '_' || c == ':' ||
+         static_cast<unsigned char>(c) >= 0x80;
+}
+
+// One linear pass over the markup: comments, CDATA, processing instructions and declarations
+// are skipped whole, attribute values in quotes are skipped inside tags. Only the nesting and the
+// top-level elements are found; urdfdom checks everything else. Throws if elements nest deeper
+// than kMaxXmlDepth.
+XmlShape scan_xml(const std::string& text) {
+  XmlShape shape;
+  int depth = 0;
+  const auto skip_past = [&text](size_t from, const char* end) {
+    const size_t at = text.find(end, from);
+    return at == std::string::npos ? text.size() : at + std::strlen(end);
+  };
+  size_t i = 0;
+  while ((i = text.find('<', i)) != std::string::npos) {
+    if (text.compare(i, 4, "<!--") == 0) {
+      i = skip_past(i + 4, "-->");
+    } else if (text.compare(i, 9, "<![CDATA[") == 0) {
+      i = skip_past(i + 9, "]]>");
+    } else if (text.compare(i, 2, "<?") == 0) {
+      i = skip_past(i + 2, "?>");
+    } else if (text.compare(i, 2, "<!") == 0) {  // <!DOCTYPE ... [ ... ]>
+      int brackets = 0;
+      for (i += 2; i < text.size(); ++i) {
+        if (text[i] == '[') ++brackets;
+        else if (text[i] == ']') --brackets;
+        else if (text[i] == '>' && brackets <= 0) break;
+      }
+      ++i;
+    } else if (text.compare(i, 2, "</") == 0) {
+      --depth;
+      i = skip_past(i + 2, ">");
+    } else if (i + 1 < text.size() && is_name_start(text[i + 1])) {
+      size_t end = i + 1;
+      while (end < text.size() && !std::isspace(static_cast<unsigned char>(text[end])) &&
+             text[end] != '>' && text[end] != '/')
+        ++end;
+      if (depth <= 0) shape.roots.push_back(text.substr(i + 1, end - i - 1));
+      char quote = 0;
+      for (; end < text.size(); ++end) {
+        if (quote) {
+          if (text[end] == quote) quote = 0;
+        } else if (text[end] == '"' || text[end] == '\'') {
+          quote = text[end];
+        } else if (text[end] == '>') {
+          break;
+        }
+      }
+      const bool empty_element = end < text.size() && text[end - 1] == '/';
+      if (depth + 1 > kMaxXmlDepth)
+        fail("could not parse URDF: elements are nested more than ", kMaxXmlDepth,
+             " levels deep (at byte ", i, "); a URDF needs about 5");
+      if (!empty_element) ++depth;
+      i = end + 1;
+    } else {
+      ++i;  // a '<' that starts no markup: TinyXML reports it
+    }
+  }
+  return shape;
+}
+
 }  // namespace
 
 std::string join_names(const std::vector<std::string>& names) {
@@ -148,6 +223,21 @@ RobotModel RobotModel::from_urdf_string(const std::string& urdf) {
   if (bad_byte != std::string::npos)
     fail("could not parse URDF: the document is not valid UTF-8 (byte ", bad_byte, " of ",
          urdf.size(), ")");
+  if (urdf.find_first_not_of(" \t\r\n") == std::string::npos)
+    fail("could not parse URDF: the document is empty");
+  const XmlShape shape = scan_xml(urdf);
+  // TinyXML reads plain text, JSON or TOML as an empty document ("Error document empty").
+  if (shape.roots.empty())
+    fail("could not parse URDF: the text is not XML (it has no element; a URDF is one <robot> "
+         "element)");
+  // TinyXML stops after the first top-level element, and urdfdom reads only that one: a second
+  // <robot> would be silently ignored.
+  if (shape.roots.size() > 1) {
+    std::string names;
+    for (const std::string& name : shape.roots) names += (names.empty() ? "<" : ", <") + name + ">";
+    fail("could not parse URDF: the document has ", shape.roots.size(), " top-level elements (",
+         names, "); a URDF is exactly one <robot> element");
+  }
   urdf::ModelInterfaceSharedPtr parsed;
   {
     CollectUrdfdomErrors collect;
@@ -174,6 +264,12 @@ RobotModel RobotModel::from_urdf_string(const std::string& urdf) {
       for (auto& named : parsed.links_) named.second->child_links.clear();
     }
   } cut_child_links{*parsed};
+
+  // urdfdom keeps a <mimic> naming a joint the robot does not have.
+  for (const auto& [name, joint] : parsed->joints_)
+    if (joint->mimic && parsed->joints_.count(joint->mimic->joint_name) == 0)
+      fail("could not parse URDF: joint '", name, "' mimics joint '", joint->mimic->joint_name,
+           "', which the robot does not have");
 
   RobotModel model;
   model.name_ = parsed->getName();
