@@ -11,6 +11,21 @@ namespace pi2kcca::bindings {
 
 namespace {
 
+// The time of a (time, position) item: pybind11's own cast error names neither the via point nor
+// what it takes.
+double via_time(const py::handle& value, const std::string& name) {
+  if (!py::isinstance<py::str>(value) && !py::isinstance<py::bytes>(value)) {
+    try {
+      return value.cast<double>();
+    } catch (const py::cast_error&) {  // None, a list: the message below
+    }
+  }
+  throw py::type_error(name + " must be a (time, position) pair with a number as time, got " +
+                       std::string(py::repr(value)) + " (" +
+                       std::string(py::str(py::type::of(value).attr("__name__"))) +
+                       ") as time");
+}
+
 std::vector<ViaPoint> to_via_points(const py::iterable& points, py::ssize_t dofs) {
   std::vector<ViaPoint> out;
   size_t index = 0;
@@ -22,9 +37,11 @@ std::vector<ViaPoint> to_via_points(const py::iterable& points, py::ssize_t dofs
       continue;
     }
     const py::sequence pair = py::reinterpret_borrow<py::sequence>(item);
-    if (!py::isinstance<py::sequence>(item) || py::len(pair) != 2)
-      fail(name, " must be a (time, position) pair or a ViaPoint");
-    out.push_back({pair[0].cast<double>(), to_vector(pair[1], name + " position", dofs)});
+    if (!py::isinstance<py::sequence>(item) || py::isinstance<py::str>(item) ||
+        py::len(pair) != 2)
+      fail(name, " must be a (time, position) pair or a ViaPoint, got ",
+           std::string(py::repr(item)).substr(0, 80));
+    out.push_back({via_time(pair[0], name), to_vector(pair[1], name + " position", dofs)});
   }
   return out;
 }
@@ -48,7 +65,7 @@ std::vector<TaskSpaceViaPoint> to_tool_via_points(const py::iterable& points) {
       fail(name, " must be a (time, position) or (time, position, rotation) tuple, got ",
            py::len(tuple), " entries");
     TaskSpaceViaPoint via;
-    via.time = tuple[0].cast<double>();
+    via.time = via_time(tuple[0], name);
     via.position = to_vector(tuple[1], name + " position", 3);
     if (py::len(tuple) == 3 && !tuple[2].is_none())
       via.rotation = to_matrix(tuple[2], name + " rotation", 3, 3);

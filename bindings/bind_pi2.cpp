@@ -13,6 +13,13 @@ namespace {
 
 // Keyword arguments of the Optimizer constructors go to its config, by name.
 OptimizerConfig make_config(const py::object& config, const py::kwargs& options) {
+  if (!config.is_none() && !py::isinstance<OptimizerConfig>(config))
+    throw py::type_error(
+        "config must be an OptimizerConfig or None, got " +
+        std::string(py::repr(config)).substr(0, 80) + " (" +
+        std::string(py::str(py::type::of(config).attr("__name__"))) +
+        "); options may also be given by name: Optimizer(dmp, cost, n_rollouts=5), or "
+        "Optimizer(dmp, cost, **options) for a dict");
   py::object result = config.is_none() ? py::cast(OptimizerConfig{})
                                        : py::cast(config.cast<OptimizerConfig>());
   for (const auto& [key, value] : options) {
@@ -265,6 +272,12 @@ void bind_pi2(py::module_& m) {
           "run",
           [](SharedOptimizer& o, int iterations, const py::object& callback) {
             require(iterations >= 0, "iterations must be >= 0, got ", iterations);
+            // Checked before the first step, which would otherwise have run already.
+            if (!callback.is_none() && !PyCallable_Check(callback.ptr()))
+              throw py::type_error(
+                  "callback must be None or callable as callback(iteration, optimizer), got " +
+                  std::string(py::repr(callback)).substr(0, 80) + " (" +
+                  std::string(py::str(py::type::of(callback).attr("__name__"))) + ")");
             for (int p = 0; p < iterations; ++p) {
               // The lock is held for one step at a time: the callback may use the optimiser.
               locked_without_gil(o, [](Optimizer& opt) { opt.step(); });
