@@ -143,6 +143,12 @@ void CovarianceUpdate::limit_eigenvalues(Eigen::MatrixXd& sigma, double floor, d
 Eigen::MatrixXd floor_eigenvalues(const Eigen::MatrixXd& symmetric, double floor) {
   require(symmetric.rows() == symmetric.cols(), "the matrix must be square");
   require_finite(symmetric, "covariance");
+  // The eigensolver reads one triangle only: a non-symmetric input would be silently replaced.
+  // The tolerance is relative, as for the Optimizer's initial covariances.
+  const double asymmetry = (symmetric - symmetric.transpose()).cwiseAbs().maxCoeff();
+  require(asymmetry <= 1e-12 * symmetric.cwiseAbs().maxCoeff(),
+          "the covariance must be symmetric, but entries differ from their transposes by up to ",
+          asymmetry);
   require(floor > 0.0, "the eigenvalue floor must be > 0, got ", floor);
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(symmetric);
   const Eigen::MatrixXd v = eigen.eigenvectors();

@@ -43,6 +43,10 @@ OptimizerConfig validated(OptimizerConfig config) {
   require(config.covariance_ceiling > config.covariance_floor,
           "covariance_ceiling must be > covariance_floor (", config.covariance_floor, "), got ",
           config.covariance_ceiling);
+  // The KCCA options are checked whatever the algorithm (PI^2 and PI^2-CMA do not use them): a
+  // bad value is a mistake, and would surface only when the algorithm is changed. Kcca's
+  // constructor checks the kernel and the regularisation.
+  static_cast<void>(Kcca(config.kcca.kcca));
   return config;
 }
 

@@ -25,13 +25,11 @@ Pi2Update::Pi2Update(const RowMatrixXd& basis, int n_dofs, int n_rollouts, int n
   require(n_rollouts >= 2, "n_rollouts (K) must be >= 2, got ", n_rollouts);
   require(n_elites >= 1 && n_elites <= n_rollouts, "n_elites (K_e) must be in [1, K = ",
           n_rollouts, "], got ", n_elites);
-  if (softmax.normalise) {
-    require_finite(softmax.sharpness, "sharpness h");
-    require(softmax.sharpness > 0.0, "sharpness h must be > 0, got ", softmax.sharpness);
-  } else {
-    require_finite(softmax.lambda, "lambda");
-    require(softmax.lambda > 0.0, "lambda must be > 0, got ", softmax.lambda);
-  }
+  // Both, whichever softmax.normalise picks: a bad value is a mistake even where it is unused.
+  require_finite(softmax.sharpness, "sharpness h");
+  require(softmax.sharpness > 0.0, "sharpness h must be > 0, got ", softmax.sharpness);
+  require_finite(softmax.lambda, "lambda");
+  require(softmax.lambda > 0.0, "lambda must be > 0, got ", softmax.lambda);
 
   // The projection M_i = R^-1 b b^T / (b^T R^-1 b) of Eq. (4). With R positive definite its
   // metric is R^-1; with R = 0 (the default) or only semi-definite it is the Euclidean one,
