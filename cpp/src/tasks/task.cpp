@@ -269,10 +269,21 @@ TaskReport Task::evaluate(const Trajectory& t) const {
   require_shape(t.forcing, steps, n, "trajectory forcing (N x n)");
   require_finite(t.positions, "trajectory positions");
   require_finite(t.velocities, "trajectory velocities");
+  require_finite(t.accelerations, "trajectory accelerations");
+  require_finite(t.forcing, "trajectory forcing");
 
   TaskReport report;
   report.cost_breakdown = cost_->breakdown(t);
   report.cost = report.cost_breakdown.total();
+  // Finite input can still overflow the sums of squares (accelerations of 1e200): a report with
+  // cost NaN or inf would look like a result.
+  if (!std::isfinite(report.cost)) {
+    const CostBreakdown& b = report.cost_breakdown;
+    fail("the cost of this trajectory overflows a double (acceleration term ", b.acceleration,
+         ", forcing ", b.forcing, ", via ", b.via, ", end ", b.end, ", limits ", b.limits,
+         "; largest |trajectory accelerations| ", t.accelerations.cwiseAbs().maxCoeff(),
+         ", |forcing| ", t.forcing.cwiseAbs().maxCoeff(), "): scale the trajectory down");
+  }
   TipErrors errors = tip_errors(t);
   report.via_errors_mm = std::move(errors.via_mm);
   report.via_orientation_errors_deg = std::move(errors.via_orientation_deg);
