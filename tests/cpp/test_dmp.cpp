@@ -7,7 +7,9 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <optional>
 #include <string>
+#include <tuple>
 
 #include "pi2kcca/pi2kcca.hpp"
 
@@ -329,4 +331,76 @@ TEST(DmpRollout, HugeBatchesAreRefusedBeforeAllocating) {
   }
   EXPECT_LE(pi2kcca::max_workspace_bytes(), 16.0 * 1024 * 1024 * 1024);
   EXPECT_EQ(pi2kcca::DmpRollout(dmp, grid, 100).batch_size(), 100);
+}
+
+// Bad input found by tests/python/bad_inputs (issue 16's census): each is refused with a message
+// that names the value and what was expected, and none crashes or allocates without bound.
+TEST(Dmp, CensusDefectsAreRefusedWithTheirNames) {
+  const auto message = [](const auto& call) {
+    try {
+      call();
+    } catch (const std::invalid_argument& error) {
+      return std::string(error.what());
+    }
+    return std::string("no error");
+  };
+  const auto has = [](const std::string& text, const std::string& part) {
+    return text.find(part) != std::string::npos;
+  };
+  // Nested arrays: nlohmann::json's dump() recursed once per level into the message (SIGSEGV
+  // at 100,000 levels; 40,044 characters at 20,000).
+  for (const int depth : {65, 20000, 100000}) {
+    const std::string text =
+        "{\"format\": " + std::string(depth, '[') + std::string(depth, ']') + "}";
+    const std::string m = message([&] { pi2kcca::dmp_from_json(text); });
+    EXPECT_TRUE(has(m, "more than 64 levels deep")) << m;
+    EXPECT_LT(m.size(), 200u) << m;
+  }
+  const std::string m = message([] { pi2kcca::dmp_from_json("{\"format\": [[[1, 2, 3]]]}"); });
+  EXPECT_TRUE(has(m, "format must be")) << m;
+  // Values written into messages are cut at 80 characters.
+  const std::string long_format =
+      message([] { pi2kcca::dmp_from_json("{\"format\": \"" + std::string(1000, 'x') + "\"}"); });
+  EXPECT_TRUE(has(long_format, "...")) << long_format;
+  EXPECT_LT(long_format.size(), 200u) << long_format;
+
+  // n_basis that disagrees with the arrays was ignored.
+  const Dmp dmp(vec({0.0, 0.0}), vec({1.0, 1.0}), 1.0);
+  std::string text = pi2kcca::dmp_to_json(dmp);
+  text.replace(text.find("\"n_basis\": 10"), 13, "\"n_basis\": 1099511627776");
+  EXPECT_TRUE(has(message([&] { pi2kcca::dmp_from_json(text); }),
+                  "n_basis is 1099511627776, but the arrays hold 10 basis functions"));
+  // A directory read as an empty file.
+  EXPECT_TRUE(has(message([] { pi2kcca::load_dmp(::testing::TempDir()); }), "is a directory"));
+
+  // Sizes are checked before allocating (std::bad_alloc before).
+  DmpConfig huge;
+  huge.n_basis = 2147483647;
+  EXPECT_TRUE(has(message([&] { Dmp(vec({0.0, 0.0}), vec({1.0, 1.0}), 1.0, huge); }),
+                  "a Dmp of n_basis 2147483647 (M) x 2 joints needs"));
+
+  // Gains that made every roll-out inf or NaN, or every basis width 0.
+  const auto with = [&](double alpha_y, std::optional<double> beta_y, double alpha_x) {
+    DmpConfig config;
+    config.alpha_y = alpha_y;
+    config.beta_y = beta_y;
+    config.alpha_x = alpha_x;
+    return message([&] { Dmp(vec({0.0}), vec({1.0}), 1.0, config); });
+  };
+  EXPECT_TRUE(has(with(1e100, std::nullopt, 4.6), "alpha_y must be in (0, 1e+06], got 1e+100"));
+  EXPECT_TRUE(has(with(25.0, 1e300, 4.6), "beta_y must be in (0, 1e+06], got 1e+300"));
+  EXPECT_TRUE(has(with(25.0, std::nullopt, 1e300), "alpha_x must be in (0, 100], got 1e+300"));
+  EXPECT_TRUE(has(with(25.0, std::nullopt, std::nan("")), "alpha_x must be in (0, 100]"));
+  // The bounds themselves roll out finitely on the presets' grid (dt = 0.01 s).
+  const TimeGrid grid(1.0, 0.01);
+  for (const auto& [alpha_y, beta_y, alpha_x] :
+       {std::tuple{1e6, 1e6, 100.0}, std::tuple{25.0, 6.25, 100.0}, std::tuple{1e6, 1e-6, 1.0}}) {
+    DmpConfig config;
+    config.alpha_y = alpha_y;
+    config.beta_y = beta_y;
+    config.alpha_x = alpha_x;
+    const Dmp edge(vec({0.0}), vec({1.0}), 1.0, config);
+    EXPECT_NO_THROW(edge.rollout(Eigen::MatrixXd::Constant(1, 10, 1.0), grid))
+        << alpha_y << " " << beta_y << " " << alpha_x;
+  }
 }

@@ -673,3 +673,46 @@ TEST_F(Sawyer, IkPositionErrorIsTheTrueDistanceAndTightTolerancesHold) {
   }
   EXPECT_EQ(zeros, 0);
 }
+
+// Bad URDF found by tests/python/bad_inputs (issue 16's census).
+TEST(RobotModel, CensusDefectsAreRefusedWithTheirNames) {
+  const auto has = [](const std::string& text, const std::string& part) {
+    return text.find(part) != std::string::npos;
+  };
+  const auto nested = [](int depth) {
+    std::string text = "<robot name=\"r\"><link name=\"a\">";
+    for (int i = 0; i < depth; ++i) text += "<x>";
+    for (int i = 0; i < depth; ++i) text += "</x>";
+    return text + "</link></robot>";
+  };
+  // TinyXML recurses once per level: 5,000 levels overflowed a 1 MiB thread stack, 20,000 took
+  // minutes. Refused by a linear scan before urdfdom sees them.
+  for (const int depth : {99, 5000, 20000}) {
+    const std::string m = message_of([&] { RobotModel::from_urdf_string(nested(depth)); });
+    EXPECT_TRUE(has(m, "nested more than 100 levels deep")) << m;
+  }
+  // Comments, CDATA, declarations and quoted '>' do not count as elements.
+  const std::string decorated =
+      "<?xml version=\"1.0\"?><!-- <a><b> -->"
+      "<robot name=\"r\"><link name=\"a\"><x v=\"/>\"/><![CDATA[<y>]]></link></robot>";
+  EXPECT_EQ(RobotModel::from_urdf_string(decorated).name(), "r");
+
+  for (const std::string& text : {std::string("this is not a robot"),
+                                  std::string("{\"robot\": {\"name\": \"r\"}}"),
+                                  std::string("format = \"pi2kcca.task\"\n")}) {
+    const std::string m = message_of([&] { RobotModel::from_urdf_string(text); });
+    EXPECT_TRUE(has(m, "could not parse URDF: the text is not XML")) << m;
+  }
+  const std::string two = message_of([] {
+    RobotModel::from_urdf_string(
+        "<robot name=\"a\"><link name=\"l\"/></robot><robot name=\"b\"><link name=\"x\"/></robot>");
+  });
+  EXPECT_TRUE(has(two, "2 top-level elements (<robot>, <robot>)")) << two;
+  const std::string mimic = message_of([] {
+    RobotModel::from_urdf_string(
+        "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/>"
+        "<joint name=\"j\" type=\"continuous\"><parent link=\"a\"/><child link=\"b\"/>"
+        "<mimic joint=\"zz\"/></joint></robot>");
+  });
+  EXPECT_TRUE(has(mimic, "joint 'j' mimics joint 'zz', which the robot does not have")) << mimic;
+}
