@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 import pi2kcca
+from pi2kcca.plan import MAX_ITERATIONS
 
 # The paper's SCARA start and end joint angles (Section 5.1): the built-in default movement.
 SCARA_START = (0.0, 0.0, 0.0)
@@ -47,9 +48,12 @@ class _Parser(argparse.ArgumentParser):
 
 def _floats(text: str) -> list[float]:
     try:
-        return [float(v) for v in text.split(",")]
+        values = [float(v) for v in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got '{text}'")
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"expected finite numbers, got '{text}'")
+    return values
 
 
 def _positive_int(text: str) -> int:
@@ -62,8 +66,20 @@ def _positive_int(text: str) -> int:
     return value
 
 
-# The most iterations (and repeats) a run takes, as task files and the demo binary allow.
-MAX_ITERATIONS = 1_000_000
+def _n_basis(text: str) -> int:
+    """An argparse type: basis functions M, in [2, 1000] as task files allow."""
+    value = _positive_int(text)
+    if not 2 <= value <= 1000:
+        raise argparse.ArgumentTypeError(f"expected 2 to 1000 basis functions (as task files "
+                                         f"allow), got {value}")
+    return value
+
+
+def _folder(text: str) -> str:
+    """An argparse type: an output folder; '' would be the current directory."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"expected a folder name, got '{text}'")
+    return text
 
 
 def _at_most_a_million(what: str):
@@ -121,11 +137,14 @@ def _float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got '{text}'")
 
 
-def _list(values: list[str] | None) -> list[str] | None:
+def _list(values: list[str] | None, flag: str) -> list[str] | None:
     """--tasks a b, --tasks a,b and --tasks a --tasks b all mean [a, b]."""
     if values is None:
         return None
-    return [v for item in values for v in item.split(",") if v]
+    out = [v for item in values for v in item.split(",") if v]
+    if not out:  # (an empty list would mean the default: every task or algorithm)
+        raise UserError(f"{flag}: expected at least one name, got {' '.join(values)!r}")
+    return out
 
 
 # --- fit --------------------------------------------------------------------------------------
@@ -346,7 +365,7 @@ def _figure_iterations(values: list[str] | None) -> dict[str, int] | int | None:
         return None
     out: dict[str, int] = {}
     single = None
-    for item in _list(values):
+    for item in _list(values, "--figure-iteration"):
         task, sep, number = item.rpartition("=")
         try:
             p = int(number)
@@ -431,7 +450,8 @@ def _reproduce(args: argparse.Namespace, argv: list[str]) -> int:
 
     out = _Output(args)
     options = _options_of(args, args.option_names)
-    plan = make_plan(tasks=_list(args.tasks), algorithms=_list(args.algorithms),
+    plan = make_plan(tasks=_list(args.tasks, "--tasks"),
+                     algorithms=_list(args.algorithms, "--algorithms"),
                      repeats=args.repeats, iterations=args.iterations, seed=args.seed,
                      options=options, figure_iterations=_figure_iterations(args.figure_iteration))
     output = Path(args.output)
@@ -765,6 +785,9 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
 
 
 def _tasks(args: argparse.Namespace, argv: list[str]) -> int:
+    if args.action == "list" and args.name:
+        raise UserError(f"tasks list takes no name (got '{args.name}'); to print one task: "
+                        f"pi2kcca tasks show {args.name}")
     if args.action == "show":
         if not args.name:
             raise UserError("tasks show: which task? one of " + ", ".join(pi2kcca.task_names()))
@@ -823,7 +846,7 @@ def _report(args: argparse.Namespace, argv: list[str]) -> int:
     if folder.is_dir() and not (folder / "results.json").exists():
         if (folder / "sweep.json").exists():
             # A sweep's report is sweep.md, drawn from sweep.json alone.
-            results = json.loads((folder / "sweep.json").read_text(encoding="utf-8"))
+            results = sweeps.load_sweep_results(folder / "sweep.json")
             try:
                 command = json.loads((folder / PLAN_FILE).read_text())["command"]
             except (OSError, ValueError, KeyError, TypeError):
@@ -914,7 +937,7 @@ def build_parser() -> argparse.ArgumentParser:
                            "task, algorithm and repeat (default: 0)")
     reproduce.add_argument("--workers", type=_positive_int, metavar="W",
                            help=f"worker processes (default: all cores, {os.cpu_count()})")
-    reproduce.add_argument("--output", "-o", default="results", metavar="DIR",
+    reproduce.add_argument("--output", "-o", type=_folder, default="results", metavar="DIR",
                            help="output folder (default: ./results)")
     reproduce.add_argument("--resume", action="store_true",
                            help="keep the runs already stored in OUTPUT/runs/ and do the rest")
@@ -940,7 +963,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--workers", type=_positive_int, metavar="W",
                        help=f"worker processes (default: all cores, {os.cpu_count()}); with "
                        "--executor ray, at most W runs at once")
-    sweep.add_argument("--output", "-o", metavar="DIR",
+    sweep.add_argument("--output", "-o", type=_folder, metavar="DIR",
                        help="output folder (default: ./results/sweep-NAME)")
     sweep.add_argument("--resume", action="store_true",
                        help="keep the runs already stored in OUTPUT/runs/ and do the rest")
@@ -961,7 +984,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--iterations", type=_iterations, metavar="N",
                      help="updates (default: the task's, 80 for the presets)")
     run.add_argument("--seed", type=_seed, default=0, metavar="S", help="the optimiser's seed (default: 0)")
-    run.add_argument("--output", "-o", metavar="DIR",
+    run.add_argument("--output", "-o", type=_folder, metavar="DIR",
                      help="output folder (default: ./results/run-TASK-ALGORITHM)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     _add_output_mode(run)
@@ -1007,7 +1030,8 @@ def build_parser() -> argparse.ArgumentParser:
                      "not with --csv)")
     fit.add_argument("--duration", type=float, help="seconds (default 5; not with --csv)")
     fit.add_argument("--dt", type=float, default=0.01, help="time step in seconds (default 0.01)")
-    fit.add_argument("--n-basis", type=int, default=10, help="basis functions M (default 10)")
+    fit.add_argument("--n-basis", type=_n_basis, default=10,
+                     help="basis functions M, 2 to 1000 (default 10)")
     fit.add_argument("--method", choices=["least_squares", "lwr"], default="least_squares")
     fit.add_argument("--save", help="write the learned DMP as JSON to this path")
     check = fit.add_argument_group(
