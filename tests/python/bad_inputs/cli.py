@@ -386,10 +386,10 @@ def cli_fit_cases(corpus: Corpus) -> None:
         "--n-basis": NOT_NUMBERS + ["0", "1", "-3", "2.5", "100000", HUGE_INT],
     }.items():
         for value in values:
-            word = {"--dt": "dt", "--duration": "duration", "--n-basis": "n_basis"}[flag]
+            word = {"--dt": "dt", "--duration": "duration"}.get(flag)
+            # --n-basis is bounded by argparse (2 to 1000, as task files), which names the flag.
             fit(f"{flag[2:]}={value!r}", [flag, value],
-                (flag,) if not _parses(flag, value) else (word,) if value != "100000" else (
-                    "100000 basis functions",))
+                (flag,) if word is None or not _parses(flag, value) else (word,))
     for flag in ["--start", "--end"]:
         for value in ["a,b,c", "", "1,,2", "nan,0,0", "inf,0,0", "1e309,0,0", "0;0;0"]:
             fit(f"{flag[2:]}={value!r}", [flag, value], (flag[2:],))
