@@ -31,6 +31,17 @@ std::string temp_path(const std::string& name) {
   return (std::string(::testing::TempDir()) + "/pi2kcca_" + name);
 }
 
+// The message of the std::invalid_argument that `call` throws, or "no error".
+template <class Call>
+std::string message(const Call& call) {
+  try {
+    call();
+  } catch (const std::invalid_argument& error) {
+    return std::string(error.what());
+  }
+  return std::string("no error");
+}
+
 }  // namespace
 
 TEST(TimeGrid, CountsStepsAndRejectsOffGridValues) {
@@ -283,14 +294,6 @@ TEST(Dmp, BadParametersAreRejected) {
 
 // Finite input whose arithmetic overflows is refused with a message, never rolled out to inf.
 TEST(Dmp, FiniteInputThatOverflowsIsRefused) {
-  const auto message = [](const auto& call) {
-    try {
-      call();
-    } catch (const std::invalid_argument& error) {
-      return std::string(error.what());
-    }
-    return std::string("no error");
-  };
   EXPECT_NE(message([] { Dmp(vec({1e308}), vec({-1e308}), 1.0); }).find("goal - y0 of joint 0"),
             std::string::npos);
   EXPECT_NE(message([] { Dmp(vec({0.0}), vec({1.0}), 1e-160); }).find("1 / tau^2 overflows"),
@@ -336,14 +339,6 @@ TEST(DmpRollout, HugeBatchesAreRefusedBeforeAllocating) {
 // Bad input found by tests/python/bad_inputs (issue 16's census): each is refused with a message
 // that names the value and what was expected, and none crashes or allocates without bound.
 TEST(Dmp, CensusDefectsAreRefusedWithTheirNames) {
-  const auto message = [](const auto& call) {
-    try {
-      call();
-    } catch (const std::invalid_argument& error) {
-      return std::string(error.what());
-    }
-    return std::string("no error");
-  };
   const auto has = [](const std::string& text, const std::string& part) {
     return text.find(part) != std::string::npos;
   };
