@@ -466,7 +466,6 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
     from pi2kcca import executors, experiment, report
     from pi2kcca.errors import Interrupted
     from pi2kcca.plan import rollouts_per_iteration
-    from pi2kcca.results import write_results
     from pi2kcca.runs import large_task_note
     from pi2kcca.task_files import task_of
 
@@ -528,12 +527,9 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
     results["execution"] = {"executor": executor.name, "workers": workers,
                             "resumed": bool(args.resume),
                             "runs_wall_time_s": runs_time, "command": command}
-    report.write_all(results, output, command, workers)
-    wall = time.perf_counter() - started
-    results["execution"]["wall_time_s"] = wall
-    # Written again with the total time, which includes the figures.
-    write_results(results, output)
-    report.write_report(results, output, command)
+    # report.md and results.json record the time until they are written, figures included.
+    report.write_all(results, output, command, workers, started=started)
+    wall = results["execution"]["wall_time_s"]
     out.text(report.console_summary(results))
     out.text()
     out.text(f"report: {output / 'report.md'}   figures: {output / 'figures'}/   "
@@ -868,9 +864,10 @@ def _report(args: argparse.Namespace, argv: list[str]) -> int:
     check_output_dir(output)
     command = results.get("execution", {}).get("command")
     with output_lock(output):  # not while `reproduce` writes there
-        report.write_csv(results, output)
-        report.write_learned(results, output)
-        report.write_figures(results, output, os.cpu_count() or 1)
+        with report.drawing_figures(results, output, os.cpu_count() or 1) as figures:
+            report.write_csv(results, output)
+            report.write_learned(results, output)
+            figures()
         print(report.write_report(results, output, command))
     return 0
 

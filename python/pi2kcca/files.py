@@ -9,6 +9,7 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -69,9 +70,39 @@ def atomic_file(path: str | os.PathLike, binary: bool = False):
         raise
 
 
+# List items per piece of compact JSON text (see _json_pieces).
+_PIECE_ITEMS = 1000
+
+
+def _json_pieces(value: Any) -> Iterator[str]:
+    """The compact JSON text of ``value``, json.dumps's byte for byte (shortest repr of every
+    float, so that the numbers read back exactly), in pieces each made by json's C encoder.
+    json.dump would use the pure-Python encoder, which takes twice as long (the 8 MB
+    results.json of the default reproduce: 1.0 s against 0.5 s), and one json.dumps of a large
+    document (the trajectory of a 1,000,000-step task) would hold all of its text in memory at
+    once. So dictionaries are taken apart key by key and long lists in slices."""
+    if isinstance(value, dict) and value and all(isinstance(k, str) for k in value):
+        for i, (key, item) in enumerate(value.items()):
+            yield ("{" if i == 0 else ", ") + json.dumps(key) + ": "
+            yield from _json_pieces(item)
+        yield "}"
+    elif isinstance(value, list) and len(value) > _PIECE_ITEMS:
+        for i in range(0, len(value), _PIECE_ITEMS):
+            text = json.dumps(value[i:i + _PIECE_ITEMS], allow_nan=False)
+            yield ("[" if i == 0 else ", ") + text[1:-1]
+        yield "]"
+    else:
+        yield json.dumps(value, allow_nan=False)
+
+
 def write_json_atomic(path: Path, data: Any, indent: int | None = None) -> None:
+    """``data`` as JSON (compact, or indented by ``indent``), atomically; ValueError for a NaN
+    or an infinity, which JSON does not have (``to_jsonable`` makes them None)."""
     with atomic_file(path) as stream:
-        json.dump(data, stream, indent=indent, allow_nan=False)
+        if indent is None:
+            stream.writelines(_json_pieces(data))
+        else:
+            json.dump(data, stream, indent=indent, allow_nan=False)
         stream.write("\n")
 
 

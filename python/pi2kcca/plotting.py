@@ -17,10 +17,14 @@ from __future__ import annotations
 import os
 from typing import Any, Mapping, Sequence
 
+import matplotlib
 import numpy as np
+import PIL.Image
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import LogFormatterSciNotation
+from PIL.PngImagePlugin import PngInfo
 
 from pi2kcca.files import atomic_file
 from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS
@@ -58,8 +62,24 @@ def _log_axis(ax) -> None:
 
 
 def _save(fig: Figure, path: str | os.PathLike) -> None:
+    # Not fig.savefig: with a layout engine it draws the figure twice (once to lay it out, once
+    # to save it), and it encodes an RGBA image at zlib level 6. One draw on an Agg canvas
+    # (which lays the figure out first) and, for an opaque figure (every one here), an RGB
+    # image at level 3 give the same pixels with 17% fewer instructions (three of the report's
+    # figures, counted by valgrind: 5.9 G against 4.9 G, of which the encoding 1.3 G against
+    # 0.8 G) and 8% smaller files.
+    fig.set_dpi(DPI)
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    rgba = canvas.buffer_rgba()
+    image = PIL.Image.frombuffer("RGBA", canvas.get_width_height(), rgba, "raw", "RGBA", 0, 1)
+    if np.asarray(rgba)[..., 3].min() == 255:
+        image = image.convert("RGB")
+    info = PngInfo()
+    info.add_text("Software", f"Matplotlib version{matplotlib.__version__}, "
+                              "https://matplotlib.org/")  # what savefig writes
     with atomic_file(path, binary=True) as stream:
-        fig.savefig(stream, dpi=DPI, format="png")
+        image.save(stream, format="png", dpi=(DPI, DPI), compress_level=3, pnginfo=info)
 
 
 def learning_curves(curves: Mapping[str, np.ndarray], path: str | os.PathLike, title: str,

@@ -8,9 +8,11 @@ can be redrawn without redoing the runs.
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import csv
 import io
 import os
+import time
 from pathlib import Path
 from typing import Any
 
@@ -138,10 +140,24 @@ def _draw(job: tuple[str, dict[str, Any]]) -> Path:
     return args["path"]
 
 
-def write_figures(results: dict[str, Any], output: str | os.PathLike,
-                  workers: int = 1) -> list[Path]:
-    """The three figures of every task (see pi2kcca.plotting), drawn by up to ``workers``
-    processes (matplotlib is single-threaded and the figures are independent)."""
+def _drawing_time(job: tuple[str, dict[str, Any]]) -> float:
+    """About how long a figure takes to draw, in seconds on the project's 2-core machine
+    (measured): 0.2 s per panel of the joint trajectories, 0.7 s for the learning curves,
+    0.5 s for the end-effector path."""
+    kind, args = job
+    if kind == "joints":
+        weights = next(iter(args["weights"].values()), [])  # D x M: one panel per joint
+        return 0.2 * len(weights)
+    return 0.7 if kind == "learning_curves" else 0.5
+
+
+@contextlib.contextmanager
+def drawing_figures(results: dict[str, Any], output: str | os.PathLike, workers: int = 1):
+    """Starts drawing the three figures of every task (see pi2kcca.plotting) in up to
+    ``workers`` processes (matplotlib is single-threaded and the figures are independent), and
+    yields a function that waits for them and returns their paths, so that the caller can
+    write other files meanwhile. With one worker they are drawn when that function is called.
+    Leaving the block by an exception cancels the figures not yet begun."""
     from pi2kcca import plotting  # noqa: F401  (imported before the workers fork)
 
     output = Path(output)
@@ -149,12 +165,28 @@ def write_figures(results: dict[str, Any], output: str | os.PathLike,
     jobs = _figure_jobs(results, output)
     workers = max(1, min(workers, len(jobs)))
     if workers == 1:
-        return [_draw(job) for job in jobs]
-    with concurrent.futures.ProcessPoolExecutor(max_workers=workers,
-                                                mp_context=pool_context(),
-                                                initializer=init_worker,
-                                                initargs=(os.getpid(),)) as pool:
-        return list(pool.map(_draw, jobs))
+        yield lambda: [_draw(job) for job in jobs]
+        return
+    pool = concurrent.futures.ProcessPoolExecutor(max_workers=workers, mp_context=pool_context(),
+                                                  initializer=init_worker,
+                                                  initargs=(os.getpid(),))
+    try:
+        # The longest first, so that the workers finish at about the same time.
+        futures = {i: pool.submit(_draw, jobs[i])
+                   for i in sorted(range(len(jobs)), key=lambda i: -_drawing_time(jobs[i]))}
+        yield lambda: [futures[i].result() for i in range(len(jobs))]
+    except BaseException:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def write_figures(results: dict[str, Any], output: str | os.PathLike,
+                  workers: int = 1) -> list[Path]:
+    """The three figures of every task (see pi2kcca.plotting), drawn by up to ``workers``
+    processes."""
+    with drawing_figures(results, output, workers) as figures:
+        return figures()
 
 
 def export_policy(task, weights, directory: str | os.PathLike, meta: dict[str, Any]) -> None:
@@ -476,13 +508,18 @@ def write_report(results: dict[str, Any], output: str | os.PathLike,
 
 
 def write_all(results: dict[str, Any], output: str | os.PathLike, command: str | None = None,
-              workers: int = 1) -> dict[str, list[Path]]:
-    """The CSVs, the learned policies, the figures (drawn by up to ``workers`` processes),
-    report.md and results.json, in this order: results.json is written last, so that once it
-    is there, so is everything else (a writer killed on the way leaves no results.json;
-    ``output.output_status`` then says what is left to do)."""
-    out = {"csv": write_csv(results, output), "learned": write_learned(results, output),
-           "figures": write_figures(results, output, workers)}
+              workers: int = 1, started: float | None = None) -> dict[str, list[Path]]:
+    """The figures (drawn by up to ``workers`` processes while this one writes the CSVs and the
+    learned policies), then report.md and results.json: results.json is written last, so that
+    once it is there, so is everything else (a writer killed on the way leaves no
+    results.json; ``output.output_status`` then says what is left to do). With ``started``
+    (``time.perf_counter()`` when the command began), ``execution.wall_time_s``, which both
+    files show, is set to the time from then until they are written."""
+    with drawing_figures(results, output, workers) as figures:
+        out = {"csv": write_csv(results, output), "learned": write_learned(results, output)}
+        out["figures"] = figures()
+    if started is not None:
+        results.setdefault("execution", {})["wall_time_s"] = time.perf_counter() - started
     out["report"] = [write_report(results, output, command)]
     out["results"] = [write_results(results, output)]
     return out
@@ -513,5 +550,5 @@ def console_summary(results: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["write_all", "write_report", "write_csv", "write_figures", "write_learned",
-           "export_policy", "report_markdown", "console_summary", "sci"]
+__all__ = ["write_all", "write_report", "write_csv", "write_figures", "drawing_figures",
+           "write_learned", "export_policy", "report_markdown", "console_summary", "sci"]

@@ -234,6 +234,42 @@ def test_one_and_two_workers_give_identical_results(small, tmp_path):
     for path in (small[0] / "runs").rglob("*.json"):
         assert (tmp_path / "runs" / path.relative_to(small[0] / "runs")).read_bytes() == \
             path.read_bytes()
+    # What is drawn from the runs too: with two workers the figures are drawn by two processes,
+    # longest first, while this one writes the CSVs and the learned policies; with one, all in
+    # turn. The files are the same bytes.
+    drawn = [*(small[0] / "figures").glob("*.png"), *(small[0] / "learned").rglob("*.*"),
+             *small[0].glob("*.csv")]
+    assert len(drawn) == 3 * len(TASKS) + 3 * len(TASKS) * len(ALGORITHMS) + 3
+    for path in drawn:
+        assert (tmp_path / path.relative_to(small[0])).read_bytes() == path.read_bytes(), path
+
+
+def test_json_files_are_the_compact_json_text_that_reads_back_exactly(small, tmp_path):
+    from pi2kcca.files import write_json_atomic
+
+    # results.json is json.dumps's text of what it holds: every float in its shortest repr,
+    # which reads back to the same double.
+    text = (small[0] / "results.json").read_text()
+    assert text == json.dumps(json.loads(text)) + "\n"
+    # write_json_atomic encodes in pieces (dictionaries key by key, long lists in slices):
+    # the same bytes as json.dumps, for the awkward cases too.
+    floats = [0.1, -0.0, 5e-324, 1.7976931348623157e308, 1 / 3, 2.0**53 + 2, 1e16, 1e-7]
+    document = {"runs": [{"curve": floats * 300, "n": 3}] * 3, "empty": {}, "none": [],
+                "long": list(range(2500)), "nested": {"a": {"b": [floats] * 1001}},
+                "tuple": (1, 2.5), "unicode": "PI² → é", "keys": {7: "int", 0.5: "float"},
+                "flag": True}
+    path = tmp_path / "doc.json"
+    write_json_atomic(path, document)
+    assert path.read_text(encoding="utf-8") == json.dumps(document) + "\n"
+    assert json.loads(path.read_text())["runs"][0]["curve"] == floats * 300
+    for plain in ([], {}, "text", 1.5, None, list(range(1001))):
+        write_json_atomic(path, plain)
+        assert path.read_text() == json.dumps(plain) + "\n"
+    # JSON has no NaN: refused, and nothing is left behind (the last complete file stays).
+    with pytest.raises(ValueError, match="not JSON compliant"):
+        write_json_atomic(path, {"curve": [1.0] * 2000 + [float("nan")]})
+    assert path.read_text() == json.dumps(list(range(1001))) + "\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["doc.json"]
 
 
 def test_a_subset_then_resume_gives_the_same_result(small, tmp_path):
