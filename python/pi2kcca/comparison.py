@@ -12,6 +12,9 @@ Protocol (the same for every algorithm, so that none is tuned in its favour):
    noise-free cost and of the decline rate, the best final cost (what the paper shows), and
    success: how many repeats end within the task's tolerances (mm) and the median number of
    roll-outs until the mean first met them (a repeat that never did counts as infinite).
+   With ``--baselines``, pycma's CMA-ES and separable CMA-ES (pi2kcca.baselines) go through
+   steps 1-3 the same way: K = 10 candidates per iteration, started at the demonstration's
+   weights, their step size sigma0 = sqrt(exploration) tuned over the same five values.
 4. Ablations of the outer loop's options (PI^2-KCCA and PI^2-CMA-KCCA, at their tuned
    exploration, 10 evaluation seeds): what the samples are, deviations or absolute weights,
    the thresholds, the regularisation.
@@ -31,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 import pi2kcca
+from pi2kcca.baselines import BASELINE_LABELS, BASELINES, execute_baseline_run, import_cma
 from pi2kcca.executors import pool_context
 from pi2kcca.files import write_text_atomic
 from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS
@@ -62,7 +66,7 @@ def _spec(source, algorithm, repeat, base_seed, iterations, options):
 
 
 def _final(spec):
-    record = execute_run(spec)
+    record = (execute_baseline_run if spec.algorithm in BASELINES else execute_run)(spec)
     success = record["success"]
     return (record["final_cost"], record["decline_rate"], bool(success["at_end"]),
             success["rollouts_to_success"], max(record["via_errors_mm"], default=0.0),
@@ -165,7 +169,7 @@ def render(sources, algorithms, out, seconds, command):
     tables = json.loads(resources.files("pi2kcca").joinpath("data/paper_tables.json").read_text())
     key = {"scara-one-via": "scara_one_via", "scara-two-via": "scara_two_via",
            "sawyer-one-via": "sawyer_one_via"}
-    label = ALGORITHM_LABELS
+    label = {**ALGORITHM_LABELS, **BASELINE_LABELS}
     lines = ["# Results: the four algorithms under one protocol", "",
              f"Produced by `{command}` in {seconds:.0f} s on this project's 2-core machine "
              f"(pi2kcca {pi2kcca.__version__}).", "",
@@ -202,6 +206,13 @@ def render(sources, algorithms, out, seconds, command):
             for a in kcca:
                 option = min(ABLATIONS, key=lambda o: out["ablation"][(name, a, o)][1])
                 line += f" Best outer-loop option for {label[a]}: {option}."
+        ours = [a for a in algorithms if a not in BASELINES]
+        if "sep_cma_es" in algorithms and ours:
+            best_ours = min(ours, key=lambda a: out["evaluation"][(name, a)]["final"][1])
+            ratio = (out["evaluation"][(name, best_ours)]["final"][1]
+                     / out["evaluation"][(name, "sep_cma_es")]["final"][1])
+            line += (f" Best of the library ({label[best_ours]}) against separable CMA-ES: "
+                     f"{ratio:.2f}x its median final cost.")
         if edge:
             line += (" Tuned at the edge of the grid (the grid may be too narrow): "
                      + ", ".join(edge) + ".")
@@ -232,7 +243,7 @@ def render(sources, algorithms, out, seconds, command):
             q1, med, q3 = e["final"]
             d1, dm, d3 = e["decline"]
             p_final = p_decline = "-"
-            if name in key:
+            if name in key and a in tables["final_cost"][key[name]]:
                 value = tables["final_cost"][key[name]][a]
                 p_final = (f"{min(value):.3g} .. {max(value):.3g}" if isinstance(value, list)
                            else f"{value:.3g}")
@@ -277,15 +288,23 @@ def main(argv=None):
     parser.add_argument("--iterations", type=int, help="default: the task's")
     parser.add_argument("--workers", type=int, default=os.cpu_count())
     parser.add_argument("--output", help="write the Markdown here (default: print it)")
+    parser.add_argument("--baselines", action="store_true",
+                        help="also pycma's CMA-ES and separable CMA-ES, under the same protocol "
+                             "(needs pip install 'pi2kcca[baselines]')")
     parser.add_argument("--no-ablations", action="store_true",
                         help="skip step 4, the outer loop's ablations")
     args = parser.parse_args(argv)
+    algorithms = list(args.algorithms)
+    if args.baselines:
+        import_cma()  # before any run: a missing pycma is one clear line
+        algorithms += [b for b in BASELINES if b not in algorithms]
     start = time.perf_counter()
-    sources, out = compare(args.tasks, args.algorithms, args.workers, args.repeats,
+    sources, out = compare(args.tasks, algorithms, args.workers, args.repeats,
                            args.iterations, log=lambda m: print(m, file=sys.stderr),
                            ablations=not args.no_ablations)
-    command = "python -m pi2kcca.comparison" + (f" --output {args.output}" if args.output else "")
-    text = render(sources, args.algorithms, out, time.perf_counter() - start, command)
+    command = ("python -m pi2kcca.comparison" + (" --baselines" if args.baselines else "")
+               + (f" --output {args.output}" if args.output else ""))
+    text = render(sources, algorithms, out, time.perf_counter() - start, command)
     if args.output:
         write_text_atomic(Path(args.output), text)
     else:

@@ -1,0 +1,124 @@
+"""The optimisers a user would pick instead of the library's four (issue 14): pycma's CMA-ES
+and separable CMA-ES, driven on the same tasks, with the same roll-outs per iteration, the same
+seeds and the same tuning protocol (pi2kcca.comparison).
+
+A baseline run treats the DMP's weights (D x M, flattened joint by joint) as one black-box
+vector: each iteration it asks pycma for K candidate weight matrices, rolls them out with the
+task's DMP (the same C++ DmpRollout the four algorithms use) and tells pycma their costs
+J = sum over the steps of the task's cost (Eq. (17) or the task-space cost: ``Cost.
+evaluate_batch``). It starts at the demonstration's weights with step size sigma0 =
+sqrt(exploration), so that the tuned value is the same exploration variance per weight as the
+four algorithms' lambda_init (their noise is N(0, lambda_init I) per joint). Its record has the
+keys of a run record (``runs.execute_run``) that the comparison reads: the learning curve of the
+noise-free cost (J of pycma's mean after p = 0..P updates), the final errors and the success.
+
+pycma is an optional extra (``pip install 'pi2kcca[baselines]'``); it is imported only when a
+baseline runs. Its randomness comes from a numpy Generator seeded by the run's seed (pycma's
+``randn`` option), so that no global random state is used and the same seed gives the same run.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+import pi2kcca
+from pi2kcca.errors import ExperimentError
+from pi2kcca.files import to_jsonable
+from pi2kcca.plan import RunSpec
+from pi2kcca.runs import policy_trajectory, success_record
+from pi2kcca.task_files import task_of
+
+# Name -> (label, pycma's CMA_diagonal: True keeps the covariance diagonal throughout).
+BASELINES = {"cma_es": ("CMA-ES (pycma)", False),
+             "sep_cma_es": ("separable CMA-ES (pycma)", True)}
+BASELINE_LABELS = {name: label for name, (label, _) in BASELINES.items()}
+# The options a baseline run takes: the tuned exploration variance, and the population.
+OPTIONS = ("exploration", "n_rollouts")
+DEFAULT_POPULATION = 10  # the four algorithms' default K
+
+
+def import_cma():
+    """pycma, or an error that says how to install it."""
+    try:
+        import cma
+    except ImportError:
+        raise ExperimentError("the baselines need pycma: pip install 'pi2kcca[baselines]' "
+                              "(or pip install cma)") from None
+    return cma
+
+
+def execute_baseline_run(spec: RunSpec) -> dict[str, Any]:
+    """Performs one baseline run (spec.algorithm in BASELINES) and returns its record."""
+    if spec.algorithm not in BASELINES:
+        raise ExperimentError(f"unknown baseline '{spec.algorithm}': expected one of "
+                              + ", ".join(BASELINES))
+    options = dict(spec.options)
+    unknown = sorted(set(options) - set(OPTIONS))
+    if unknown:
+        raise ExperimentError(f"baseline {spec.algorithm} takes the options "
+                              f"{', '.join(OPTIONS)}; got {', '.join(unknown)}")
+    task = task_of(spec.task)
+    exploration = float(options.get("exploration", task.exploration))
+    population = options.get("n_rollouts", DEFAULT_POPULATION)
+    if not (math.isfinite(exploration) and exploration > 0):
+        raise ExperimentError(f"exploration must be a finite number > 0, got {exploration}")
+    if not (isinstance(population, int) and 2 <= population <= 10_000):
+        raise ExperimentError(f"n_rollouts must be an integer in [2, 10000], got {population!r}")
+    cma = import_cma()
+    rng = np.random.default_rng(spec.seed)
+    shape = np.shape(task.dmp.weights)  # (D, M)
+    es = cma.CMAEvolutionStrategy(
+        np.asarray(task.dmp.weights, dtype=float).ravel(), math.sqrt(exploration),
+        {"popsize": population, "CMA_diagonal": BASELINES[spec.algorithm][1],
+         # Our Generator instead of numpy's global state; with a NaN seed pycma seeds nothing.
+         "randn": lambda *size: rng.standard_normal(size), "seed": math.nan,
+         # A fixed budget of iterations, as the four algorithms get: no early stop, no files.
+         "maxiter": math.inf, "tolfun": 0, "tolfunhist": 0, "tolx": 0, "tolstagnation": math.inf,
+         "tolflatfitness": math.inf, "tolconditioncov": math.inf,
+         "verbose": -9, "verb_disp": 0, "verb_log": 0})
+    rollouts = pi2kcca.DmpRollout(task.dmp, task.grid, batch_size=population)
+
+    def noise_free(mean: np.ndarray) -> float:
+        return float(task.cost.total(policy_trajectory(task, mean)))
+
+    mean = es.mean.reshape(shape).copy()
+    curve = [noise_free(mean)]
+    best_costs, sigmas = [], []
+    tracker = pi2kcca.SuccessTracker(task, population)
+    tracker.observe(0, mean)
+    for p in range(1, spec.iterations + 1):
+        candidates = es.ask()
+        rollouts.run(np.asarray(candidates).reshape(population, *shape))
+        costs = task.cost.evaluate_batch(rollouts).sum(axis=1)
+        if not np.all(np.isfinite(costs)):
+            raise ExperimentError(f"{spec.key}: a roll-out's cost is not finite at iteration {p}")
+        es.tell(candidates, costs.tolist())
+        best_costs.append(float(costs.min()))
+        sigmas.append(float(es.sigma))
+        mean = es.mean.reshape(shape).copy()
+        curve.append(noise_free(mean))
+        tracker.observe(p, mean)
+    report = task.evaluate(policy_trajectory(task, mean))
+    j0, final_cost = curve[0], curve[-1]
+    return to_jsonable({
+        "format": "pi2kcca.baseline_run", **spec.settings(),
+        "options": {"exploration": exploration, "sigma0": math.sqrt(exploration),
+                    "n_rollouts": population, "pycma": cma.__version__,
+                    "CMA_diagonal": BASELINES[spec.algorithm][1]},
+        "initial_cost": j0, "final_cost": final_cost,
+        "decline_rate": (j0 - final_cost) / j0 if j0 > 0 else None,
+        "learning_curve": curve,
+        "history": {"best_cost": best_costs, "sigma": sigmas},  # pycma's step size after p
+        "via_errors_mm": list(report.via_errors_mm),
+        "end_error_mm": float(report.end_error_mm),
+        "within_tolerances": bool(report.within_tolerances),
+        "success": success_record(tracker, task),
+        "evaluation": report.to_dict(),
+        "final_weights": mean,
+    })
+
+
+__all__ = ["BASELINES", "BASELINE_LABELS", "execute_baseline_run", "import_cma"]
