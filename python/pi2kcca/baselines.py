@@ -41,12 +41,13 @@ DEFAULT_POPULATION = 10  # the four algorithms' default K
 
 
 def import_cma():
-    """pycma, or an error that says how to install it."""
+    """pycma, or an error that says how to install it (threadpoolctl comes with the extra)."""
     try:
         import cma
+        import threadpoolctl  # noqa: F401
     except ImportError:
-        raise ExperimentError("the baselines need pycma: pip install 'pi2kcca[baselines]' "
-                              "(or pip install cma)") from None
+        raise ExperimentError("the baselines need pycma and threadpoolctl: pip install "
+                              "'pi2kcca[baselines]' (or pip install cma threadpoolctl)") from None
     return cma
 
 
@@ -68,6 +69,16 @@ def execute_baseline_run(spec: RunSpec) -> dict[str, Any]:
     if not (isinstance(population, int) and 2 <= population <= 10_000):
         raise ExperimentError(f"n_rollouts must be an integer in [2, 10000], got {population!r}")
     cma = import_cma()
+    from threadpoolctl import threadpool_limits
+
+    # pycma decomposes its D M x D M covariance every iteration or so (numpy's eigh).
+    # OpenBLAS's threads make that 8x slower at this size on a quiet 2-core machine (30 x 30:
+    # 6.3 ms against 0.76 ms), and far slower beside the comparison's other worker processes.
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _baseline_run(spec, task, exploration, population, cma)
+
+
+def _baseline_run(spec: RunSpec, task, exploration: float, population: int, cma) -> dict:
     rng = np.random.default_rng(spec.seed)
     shape = np.shape(task.dmp.weights)  # (D, M)
     es = cma.CMAEvolutionStrategy(
