@@ -45,6 +45,7 @@ from pi2kcca._core import (
     preset_toml,
     task_names,
 )
+from pi2kcca.bags import load_demonstration_bag
 
 __all__ = [
     "floor_eigenvalues",
@@ -74,6 +75,7 @@ __all__ = [
     "__version__",
     "fit_dmp",
     "load_demonstration_csv",
+    "load_demonstration_bag",
     "load_dmp_joint_names",
     "minimum_jerk",
     "resample_demonstration",

@@ -137,6 +137,14 @@ def _float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number, got '{text}'")
 
 
+def _seconds(text: str) -> float:
+    value = _float(text)
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a finite number of seconds >= 0, got "
+                                         f"'{text}'")
+    return value
+
+
 def _list(values: list[str] | None, flag: str) -> list[str] | None:
     """--tasks a b, --tasks a,b and --tasks a --tasks b all mean [a, b]."""
     if values is None:
@@ -151,7 +159,10 @@ def _list(values: list[str] | None, flag: str) -> list[str] | None:
 
 
 def _fit(args: argparse.Namespace) -> int:
-    if args.csv:
+    _check_bag_flags(args)
+    if args.bag:
+        demo, source = _fit_bag(args)
+    elif args.csv:
         # The minimum-jerk movement's flags mean nothing for a recording: say so rather than
         # ignore them.
         stray = [flag for flag, value in (("--start", args.start), ("--end", args.end),
@@ -194,6 +205,57 @@ def _fit(args: argparse.Namespace) -> int:
         dmp.save(args.save, demo.joint_names)
         print(f"saved the DMP to {args.save}")
     return 0
+
+
+def _check_bag_flags(args: argparse.Namespace) -> None:
+    """--bag's flags without --bag, or --bag with another demonstration's flags: refused, not
+    ignored."""
+    bag_only = [flag for flag, value in (("--topic", args.topic), ("--joints", args.joints),
+                                         ("--start-time", args.start_time),
+                                         ("--end-time", args.end_time),
+                                         ("--stamps", args.stamps)) if value is not None]
+    if not args.bag:
+        if bag_only:
+            raise UserError(f"{', '.join(bag_only)} {'needs' if len(bag_only) == 1 else 'need'}"
+                            " --bag")
+        return
+    stray = [flag for flag, value in (("--csv", args.csv), ("--start", args.start),
+                                      ("--end", args.end), ("--duration", args.duration))
+             if value is not None]
+    if stray:
+        raise UserError(f"{', '.join(stray)} {'describes' if len(stray) == 1 else 'describe'}"
+                        " another demonstration; with --bag the recording gives the movement")
+    if args.start_time is not None and args.end_time is not None and \
+            args.end_time <= args.start_time:
+        raise UserError(f"--end-time {args.end_time:g} must be after --start-time "
+                        f"{args.start_time:g}")
+
+
+def _fit_bag(args: argparse.Namespace):
+    """The demonstration of --bag: the joints of --joints, or else of the chain it is checked
+    against (--task, --robot), in that order."""
+    if args.joints is not None:
+        joints = [name.strip() for name in args.joints.split(",")]
+        if not all(joints):
+            raise UserError(f"--joints expects joint names separated by commas, got "
+                            f"'{args.joints}'")
+    else:
+        chain = _fit_chain(args)
+        if chain is None:
+            raise UserError("--bag needs the joints to read: --joints NAME,NAME,... or the "
+                            "chain of --task or --robot")
+        joints = list(chain.joint_names)
+    topic = "/joint_states" if args.topic is None else args.topic
+    try:
+        demo = pi2kcca.load_demonstration_bag(
+            args.bag, topic, joints, args.dt, start_time=args.start_time,
+            end_time=args.end_time, stamps=args.stamps or "header")
+    except ImportError as error:
+        raise UserError(f"--bag: {error}") from None
+    window = "" if args.start_time is None and args.end_time is None else (
+        f" from {args.start_time or 0:g} s to "
+        + ("its end" if args.end_time is None else f"{args.end_time:g} s"))
+    return demo, f"the bag {args.bag} ({topic}{window})"
 
 
 def _fit_chain(args: argparse.Namespace):
@@ -1018,7 +1080,8 @@ def build_parser() -> argparse.ArgumentParser:
         "fit",
         help="fit a DMP to a demonstration and report how well it reproduces it",
         description="Fit a DMP (Eq. (2)) to a minimum-jerk demonstration (by default the "
-        "paper's SCARA movement) or to a recorded CSV, and print the reproduction error.",
+        "paper's SCARA movement), to a recorded CSV or to the joint states of a ROS bag, and "
+        "print the reproduction error.",
     )
     fit.add_argument("--csv", help="recorded demonstration: time column, one column per joint")
     fit.add_argument("--start", type=_floats, help="q1,q2,... (default: the paper's SCARA "
@@ -1026,6 +1089,19 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument("--end", type=_floats, help="q1,q2,... (default: the paper's SCARA end; "
                      "not with --csv)")
     fit.add_argument("--duration", type=float, help="seconds (default 5; not with --csv)")
+    bag = fit.add_argument_group(
+        "a recording in a ROS bag", "sensor_msgs/JointState messages of a ROS 1 or ROS 2 bag "
+        "(needs rosbags: pip install 'pi2kcca[ros]'); docs/demonstrations.md")
+    bag.add_argument("--bag", help="a ROS 1 .bag file, or a ROS 2 bag folder or its .db3/.mcap")
+    bag.add_argument("--topic", help="the JointState topic (default /joint_states)")
+    bag.add_argument("--joints", help="NAME,NAME,...: the joints to read, in this order "
+                     "(default: the chain of --task or --robot)")
+    bag.add_argument("--start-time", type=_seconds, help="seconds after the first joint "
+                     "state: where the movement starts (default: the first)")
+    bag.add_argument("--end-time", type=_seconds, help="seconds after the first joint "
+                     "state: where the movement ends (default: the last)")
+    bag.add_argument("--stamps", choices=["header", "receive"], help="time of a message: its "
+                     "header stamp (default) or when the bag received it")
     fit.add_argument("--dt", type=float, default=0.01, help="time step in seconds (default 0.01)")
     fit.add_argument("--n-basis", type=_n_basis, default=10,
                      help="basis functions M, 2 to 1000 (default 10)")

@@ -131,7 +131,7 @@ CLASSES = {
     CLI_OTHER: ("cli", "cli_other_cases"),
 }
 # Roughly how long each class takes (the census starts the slow ones first).
-CLASS_WEIGHT = {TASK: 3, URDF: 7, CLI_RUN: 9, CLI_REPRODUCE: 12, CLI_SWEEP: 3, CLI_FIT: 3,
+CLASS_WEIGHT = {TASK: 3, URDF: 7, CLI_RUN: 9, CLI_REPRODUCE: 12, CLI_SWEEP: 3, CLI_FIT: 8,
                 CLI_OTHER: 3}
 
 _CACHE: dict[str, list[Case]] = {}

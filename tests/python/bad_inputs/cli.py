@@ -3,6 +3,8 @@ numbers, names and files; sweep files; the output folders that report and status
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from bad_inputs import (
     CLI_FIT,
     CLI_OTHER,
@@ -461,6 +463,187 @@ def cli_fit_cases(corpus: Corpus) -> None:
     ]:
         corpus.cli(cls, f"fit-control-{name}", lambda folder, m=make: ["fit", *m(folder)],
                    expect="accept", status=0, text=f"pi2kcca fit: {name}")
+    cli_fit_bag_cases(corpus)
+
+
+# --- fit --bag: ROS bags written by rosbags' own writers (issue 15, item 4) ------------------
+
+_BAG_KINDS = ("ros1", "ros2-sqlite3", "ros2-mcap")
+
+
+def _joint_states(n=51, duration=2.0):
+    """(received ns, header stamp ns, names, positions) of a minimum-jerk movement of the
+    SCARA's q1, q2, q3 (inside its limits) with a gripper joint, at 25 Hz (few messages: a
+    bag is written for each case)."""
+    out = []
+    for i in range(n):
+        s = min(i / (n - 1), 1.0)
+        p = 10 * s**3 - 15 * s**4 + 6 * s**5
+        stamp = 1_700_000_000 * 10**9 + round(i * duration / (n - 1) * 1e9)
+        out.append((stamp + 3_000_000, stamp, ["finger", "q1", "q2", "q3"],
+                    [0.01, 0.7 * p, 1.1 * p, 0.0]))
+    return out
+
+
+def _bag(folder: Path, kind: str = "ros1", messages=None, topic: str = "/joint_states",
+         chatter: bool = True) -> Path:
+    """A bag of `kind` (and a std_msgs/String topic /chatter) holding `messages` on `topic`."""
+    import numpy as np
+    from rosbags.rosbag1 import Writer as Writer1
+    from rosbags.rosbag2 import StoragePlugin
+    from rosbags.rosbag2 import Writer as Writer2
+    from rosbags.typesys import Stores, get_typestore
+
+    ros1 = kind == "ros1"
+    store = get_typestore(Stores.ROS1_NOETIC if ros1 else Stores.ROS2_HUMBLE)
+    types, state = store.types, "sensor_msgs/msg/JointState"
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / ("demo.bag" if ros1 else "demo")
+    serialize = store.serialize_ros1 if ros1 else store.serialize_cdr
+    writer = Writer1(path) if ros1 else Writer2(path, version=9, storage_plugin=(
+        StoragePlugin.MCAP if kind.endswith("mcap") else StoragePlugin.SQLITE3))
+    with writer:
+        joints = writer.add_connection(topic, state, typestore=store)
+        for received, stamp, names, positions in (_joint_states() if messages is None
+                                                  else messages):
+            header = {"stamp": types["builtin_interfaces/msg/Time"](
+                sec=stamp // 10**9, nanosec=stamp % 10**9), "frame_id": ""}
+            if ros1:
+                header["seq"] = 0
+            message = types[state](header=types["std_msgs/msg/Header"](**header),
+                                   name=names, position=np.array(positions, dtype=float),
+                                   velocity=np.zeros(0), effort=np.zeros(0))
+            writer.write(joints, received, serialize(message, state))
+        if chatter:
+            other = writer.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
+            writer.write(other, 1_700_000_000 * 10**9, serialize(
+                types["std_msgs/msg/String"](data="hello"), "std_msgs/msg/String"))
+    return path
+
+
+def _damaged(folder: Path, kind: str, keep: float) -> Path:
+    """A good bag of `kind` whose storage file is cut to `keep` of its bytes."""
+    path = _bag(folder, kind)
+    storage = path if kind == "ros1" else next(p for p in path.iterdir()
+                                               if p.suffix in (".db3", ".mcap"))
+    data = storage.read_bytes()
+    storage.write_bytes(data[:int(len(data) * keep)])
+    return path
+
+
+def _with(messages, index, **change):
+    """The messages with message `index` changed: received, stamp, names or positions."""
+    out = list(messages)
+    received, stamp, names, positions = out[index]
+    fields = {"received": received, "stamp": stamp, "names": names, "positions": positions,
+              **change}
+    out[index] = (fields["received"], fields["stamp"], fields["names"], fields["positions"])
+    return out
+
+
+def cli_fit_bag_cases(corpus: Corpus) -> None:
+    cls = CLI_FIT
+    good = _joint_states()
+    nan = float("nan")
+
+    def fit(name, make, args, words, kind="ros1", **options):
+        def argv(folder, make=make, args=args, kind=kind):
+            return ["fit", "--bag", str(make(folder, kind)), *args]
+        corpus.cli(cls, f"fit-bag-{kind}-{name}", argv, words,
+                   text=f"pi2kcca fit --bag <{kind}: {name}> {' '.join(args)}", **options)
+
+    def bag(messages=None, **options):
+        return lambda folder, kind: _bag(folder, kind, messages, **options)
+
+    joints = ["--joints", "q1,q2,q3"]
+    for kind in _BAG_KINDS:
+        for name, make, args, words in [
+            ("wrong-topic", bag(), ["--topic", "/joint_state", *joints],
+             ("'/joint_state'", "/joint_states (sensor_msgs/msg/JointState", "/chatter")),
+            ("topic-of-strings", bag(), ["--topic", "/chatter", *joints],
+             ("/chatter", "std_msgs/msg/String", "sensor_msgs/msg/JointState")),
+            ("other-topic-only", bag(topic="/arm/joint_states"), joints,
+             ("'/joint_states'", "/arm/joint_states")),
+            ("joints-missing", bag(), ["--joints", "elbow,wrist"],
+             ("elbow, wrist", "finger, q1, q2, q3")),
+            ("a-joint-missing", bag(), ["--joints", "q1,q4"], ("q4", "finger, q1, q2, q3")),
+            ("no-messages", bag([]), joints, ("no messages", "2")),
+            ("one-message", bag(good[:1]), joints, ("at least 2 messages, got 1",)),
+            ("window-past-the-end", bag(), [*joints, "--end-time", "2.5"],
+             ("2.5 s", "0 to 2 s")),
+            ("window-starts-after-the-end", bag(), [*joints, "--start-time", "3"],
+             ("3 s", "0 to 2 s")),
+            ("window-of-one-message", bag(), [*joints, "--start-time", "1", "--end-time",
+                                              "1.02"], ("got 1 in the window",)),
+            ("nan-position", bag(_with(good, 30, positions=[0.0, nan, 0.5, 0.0])), joints,
+             ("q1", "nan", "1.2 s")),
+            ("inf-position", bag(_with(good, 7, positions=[0.0, 0.0, 0.0, float("inf")])),
+             joints, ("q3", "inf")),
+            ("unset-header-stamps", bag([(r, 0, n, p) for r, _, n, p in good]), joints,
+             ("header stamp 0", "--stamps receive")),
+            ("no-positions", bag(_with(good, 3, positions=[])), joints,
+             ("message 4", "0 positions")),
+            ("joint-twice", bag(_with(good, 0, names=["q1", "q1", "q2", "q3"])), joints,
+             ("message 1", "q1 more than once")),
+            ("contradicting-stamps", bag(_with(good, 13, stamp=good[12][1])), joints,
+             ("same stamp", "1700000000.480000000")),
+            ("outside-the-scara-limits", bag(_with(good, 15, positions=[0, 3.0, 0, 0])),
+             ["--task", "scara-one-via"], ("q1", "3", "limits")),
+            ("joints-in-another-order-than-the-task", bag(),
+             ["--joints", "q2,q1,q3", "--task", "scara-one-via"], ("q2, q1, q3", "q1, q2, q3")),
+            ("dt-longer-than-the-window", bag(), [*joints, "--dt", "3"], ("dt", "3")),
+            ("damaged-at-half", lambda f, k: _damaged(f, k, 0.5), joints, ("demo",)),
+            ("damaged-at-the-end", lambda f, k: _damaged(f, k, 0.98), joints, ("demo",)),
+        ]:
+            fit(name, make, args, words, kind=kind)
+    for name, make, words in [
+        ("bag-missing", lambda f: f / "none.bag", ("none.bag", "no such file")),
+        ("bag-a-text-file", lambda f: write(f, "notes.bag", "not a bag\n"),
+         ("notes.bag", "ROS bag")),
+        ("bag-binary", lambda f: write(f, "d.bag", bytes(range(256))), ("d.bag", "ROS bag")),
+        ("bag-a-csv", lambda f: write(f, "d.csv", GOOD_CSV), ("d.csv", "ROS bag")),
+        ("bag-an-empty-folder", lambda f: f, ("metadata.yaml",)),
+        ("bag-folder-bad-metadata", lambda f: write(f, "b/metadata.yaml", "x: [") .parent,
+         ("metadata.yaml",)),
+        ("bag-an-empty-db3", lambda f: write(f, "d.db3", b""), ("d.db3",)),
+        ("bag-an-empty-mcap", lambda f: write(f, "d.mcap", b""), ("d.mcap",)),
+    ]:
+        corpus.cli(cls, f"fit-{name}",
+                   lambda folder, m=make: ["fit", "--bag", str(m(folder)), *joints], words,
+                   text=f"pi2kcca fit --bag <{name}> --joints q1,q2,q3")
+    for name, args, words in [
+        ("start-time-nan", ["--start-time", "nan"], ("--start-time",)),
+        ("start-time-negative", ["--start-time", "-1"], ("--start-time", ">= 0")),
+        ("end-time-inf", ["--end-time", "inf"], ("--end-time",)),
+        ("end-time-text", ["--end-time", "x"], ("--end-time",)),
+        ("end-before-start", ["--start-time", "1.5", "--end-time", "1"],
+         ("--end-time 1", "--start-time 1.5")),
+        ("stamps-unknown", ["--stamps", "bag"], ("--stamps",)),
+        ("joints-empty-name", ["--joints", "q1,,q2"], ("--joints", "q1,,q2")),
+        ("joints-twice", ["--joints", "q1,q1"], ("q1", "more than once")),
+        ("bag-and-csv", ["--csv", "d.csv"], ("--csv", "--bag")),
+        ("bag-and-start", ["--start", "0,0,0"], ("--start", "--bag")),
+        ("bag-and-duration", ["--duration", "2"], ("--duration", "--bag")),
+    ]:
+        corpus.cli(cls, f"fit-bag-{name}",
+                   lambda folder, a=args: ["fit", "--bag", str(_bag(folder)), *joints, *a],
+                   words, text=f"pi2kcca fit --bag <ros1> --joints q1,q2,q3 {' '.join(args)}")
+    corpus.cli(cls, "fit-bag-no-joints", lambda folder: ["fit", "--bag", str(_bag(folder))],
+               ("--joints", "--task"), text="pi2kcca fit --bag <ros1>")
+    for flag, value in [("--topic", "/joint_states"), ("--joints", "q1"),
+                        ("--start-time", "1"), ("--end-time", "1"), ("--stamps", "header")]:
+        corpus.cli(cls, f"fit-{flag[2:]}-without-bag", ["fit", flag, value],
+                   (flag, "--bag"), text=f"pi2kcca fit {flag} {value}")
+    for kind, args in [
+        ("ros1", ["--task", "scara-one-via", "--n-basis", "20"]),
+        ("ros2-sqlite3", ["--joints", "q2,q1", "--start-time", "0.5", "--end-time", "1.5",
+                          "--stamps", "receive"]),
+        ("ros2-mcap", ["--robot", "scara", "--tip-link", "tool", "--fixed-joint", "q4=0",
+                       "--topic", "/joint_states"]),
+    ]:
+        corpus.cli(cls, f"fit-bag-control-{kind}",
+                   lambda folder, k=kind, a=args: ["fit", "--bag", str(_bag(folder, k)), *a],
+                   expect="accept", status=0, text=f"pi2kcca fit --bag <{kind}> {' '.join(args)}")
 
 
 def cli_other_cases(corpus: Corpus) -> None:
