@@ -2,6 +2,7 @@
 
     pi2kcca reproduce   the paper's evaluation: tasks x algorithms x repeats, report and figures
     pi2kcca run TASK    one task with one algorithm, printing the learning curve as it goes
+    pi2kcca animate DIR draws the arm of a run following its learned movement (GIF or MP4)
     pi2kcca sweep FILE  a grid or random search over optimiser options, ranked by final cost
     pi2kcca tasks       the preset tasks; `pi2kcca tasks show NAME` prints one's TOML
     pi2kcca report DIR  redraws report.md, the CSVs and the figures from DIR/results.json
@@ -808,6 +809,13 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
                                     f"{source.name}: end-effector path after {iterations} "
                                     f"iterations of {label}")
         files += ["learning-curve.png", "joints.png", "end-effector.png"]
+    if args.animate:
+        from pi2kcca.animation import animate
+
+        animate(task, policy_trajectory(task, record["final_weights"]), output / "animation.gif",
+                title=f"{source.name}: {ALGORITHM_LABELS[args.algorithm]}, {iterations} "
+                "iterations")
+        files.append("animation.gif")
     via = ", ".join(f"{e:.3f}" for e in record["via_errors_mm"]) or "none"
     limits = record["joint_limit_violations"] + record["velocity_limit_violations"]
     out.text(f"final cost J = {record['final_cost']:.6e}, decline rate "
@@ -836,6 +844,26 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
               first_success_iteration=success["first_iteration"],
               rollouts_to_success=success["rollouts_to_success"],
               output=str(output), files=files)
+    return 0
+
+
+def _fps(text: str) -> float:
+    from pi2kcca.animation import MAX_FPS
+
+    value = _float(text)
+    if not (0 < value <= MAX_FPS):
+        raise argparse.ArgumentTypeError(f"expected frames per second in (0, {MAX_FPS:g}], "
+                                         f"got '{text}'")
+    return value
+
+
+def _animate(args: argparse.Namespace, argv: list[str]) -> int:
+    from pi2kcca.animation import animate_run
+
+    drawn = animate_run(args.directory, args.output, task=args.task, fps=args.fps,
+                        view=args.view)
+    print(f"wrote {drawn.path}: {drawn.frames} frames at {drawn.fps:g} fps, {drawn.width} x "
+          f"{drawn.height} pixels, {'from above' if drawn.view == 'top' else 'in 3-D'}")
     return 0
 
 
@@ -1047,7 +1075,31 @@ def build_parser() -> argparse.ArgumentParser:
                      help="output folder (default: ./results/run-TASK-ALGORITHM)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     _add_output_mode(run)
+    run.add_argument("--animate", action="store_true", help="also draw the arm following the "
+                     "learned movement, animation.gif (MP4 and options: pi2kcca animate)")
     run.set_defaults(handler=_run, option_names=_add_optimizer_options(run))
+
+    animate = commands.add_parser(
+        "animate", help="draw the arm of a run following its learned movement, as GIF or MP4",
+        description="Draws the robot of a run following the movement of its trajectory.json: "
+        "the links from the forward kinematics (from above for a planar task such as the "
+        "SCARA's, else in 3-D), the demonstration as a grey ghost, the via points, the tool's "
+        "trail and the time; one frame every 1/FPS s of the movement, so that it plays in real "
+        "time. RUN_DIR: the output folder of `pi2kcca run`, or learned/TASK/ALGORITHM/ of "
+        "`pi2kcca reproduce`. MP4 needs ffmpeg: pip install 'pi2kcca[animation]' (imageio-"
+        "ffmpeg) or apt install ffmpeg. docs/animation.md")
+    animate.add_argument("directory", metavar="RUN_DIR", help="a folder with a trajectory.json")
+    animate.add_argument("--output", "-o", metavar="FILE",
+                         help="a .gif or .mp4 file (default: RUN_DIR/animation.gif)")
+    animate.add_argument("--fps", type=_fps, default=20.0, metavar="FPS",
+                         help="frames per second of the movement, up to 50 (default: 20)")
+    animate.add_argument("--task", metavar="TASK", help="the run's task (a preset name or task "
+                         "file), when the folder does not identify it (default: the task of "
+                         "run.json, or of reproduce's results.json)")
+    animate.add_argument("--view", choices=["auto", "top", "3d"], default="auto",
+                         help="from above, in 3-D, or auto: from above when every link stays "
+                         "in one horizontal plane (default)")
+    animate.set_defaults(handler=_animate)
 
     tasks = commands.add_parser("tasks", help="the preset tasks; `tasks show NAME` prints one",
                                 description="Lists the preset tasks with a one-line "

@@ -9,7 +9,8 @@ that imports it (a notebook keeps its own).
 - ``joint_trajectories``: the demonstration and each algorithm's policy at one iteration, one
   panel per joint, via points marked (Figures 3, 5 and 7);
 - ``end_effector_paths``: the tip's path in Cartesian space (planar for a planar task such as
-  the SCARA's, 3-D otherwise) with the start, via and end points.
+  the SCARA's, 3-D otherwise) with the start, via and end points;
+- ``animate`` (from ``pi2kcca.animation``): the arm following a movement, as GIF or MP4.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from matplotlib.lines import Line2D
 from matplotlib.ticker import LogFormatterSciNotation
 from PIL.PngImagePlugin import PngInfo
 
+from pi2kcca.animation import animate  # noqa: F401  (plotting.animate: the arm, as GIF/MP4)
 from pi2kcca.files import atomic_file
 from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS
 

@@ -82,7 +82,19 @@ def figure_paths(task: str) -> dict[str, str]:
     """Figure files of a task, relative to the output directory."""
     return {"learning_curves": f"figures/{task}-learning-curves.png",
             "joints": f"figures/{task}-joints.png",
-            "end_effector": f"figures/{task}-end-effector.png"}
+            "end_effector": f"figures/{task}-end-effector.png",
+            "animation": f"figures/{task}-animation.gif"}
+
+
+# The report's animations: 10 frames per second of the movement (31 for the Sawyer's 3 s, 51
+# for the SCARA's 5 s) keep them at about 1 s to draw each; pi2kcca animate makes 20.
+REPORT_FPS = 10.0
+
+
+def best_of_task(results: dict[str, Any], task: str) -> dict[str, Any]:
+    """The run of a task with the lowest final cost, whatever its algorithm."""
+    return min((best_run(results, task, a) for a in results["plan"]["algorithms"]),
+               key=lambda r: r["final_cost"])
 
 
 def learned_dir(task: str, algorithm: str) -> str:
@@ -113,6 +125,12 @@ def _figure_jobs(results: dict[str, Any], output: Path) -> list[tuple[str, dict[
             "source": source, "path": output / files["end_effector"],
             "weights": {a: best[a]["final_weights"] for a in algorithms},
             "title": f"{name}: end-effector path after {iterations} iterations (best repeat)"}))
+        top = best_of_task(results, name)
+        jobs.append(("animation", {
+            "source": source, "path": output / files["animation"],
+            "weights": top["final_weights"],
+            "title": f"{name}: the best run ({ALGORITHM_LABELS.get(top['algorithm'])}, "
+                     f"repeat {top['repeat']}) after {iterations} iterations"}))
         jobs.append(("learning_curves", {
             "path": output / files["learning_curves"],
             "curves": {a: np.array([r["learning_curve"] for r in runs_of(results, name, a)],
@@ -131,6 +149,12 @@ def _draw(job: tuple[str, dict[str, Any]]) -> Path:
         plotting.learning_curves(args["curves"], args["path"], args["title"], args["subtitle"])
         return args["path"]
     task = task_of(TaskSource(*args["source"]))
+    if kind == "animation":
+        from pi2kcca.animation import animate
+
+        animate(task, policy_trajectory(task, args["weights"]), args["path"], fps=REPORT_FPS,
+                title=args["title"])
+        return args["path"]
     movements = {a: policy_trajectory(task, w) for a, w in args["weights"].items()}
     if kind == "joints":
         plotting.joint_trajectories(task, movements, args["path"], args["title"])
@@ -143,8 +167,10 @@ def _draw(job: tuple[str, dict[str, Any]]) -> Path:
 def _drawing_time(job: tuple[str, dict[str, Any]]) -> float:
     """About how long a figure takes to draw, in seconds on the project's 2-core machine
     (measured): 0.2 s per panel of the joint trajectories, 0.7 s for the learning curves,
-    0.5 s for the end-effector path."""
+    0.5 s for the end-effector path, 1 s for the animation."""
     kind, args = job
+    if kind == "animation":
+        return 1.0
     if kind == "joints":
         weights = next(iter(args["weights"].values()), [])  # D x M: one panel per joint
         return 0.2 * len(weights)
@@ -362,6 +388,7 @@ def task_section(results: dict[str, Any], name: str) -> list[str]:
         lines.append(f"- **Caveat**: this experiment ran {caveat}.")
     lines.append("")
     p = plan["figure_iterations"][name]
+    best = best_of_task(results, name)
     cf = (lambda k: f" (cf. the paper's Figure {numbers[k]})") if numbers else (lambda k: "")
     lines += [f"![{name}: learning curves]({files['learning_curves']})", "",
               f"*Learning curves{cf('learning_figure')}: noise-free cost per iteration, median "
@@ -372,7 +399,13 @@ def task_section(results: dict[str, Any], name: str) -> list[str]:
               "space.*", "",
               f"![{name}: end-effector path]({files['end_effector']})", "",
               "*End-effector path of each algorithm's best repeat after the last iteration, "
-              "with the start, via and end points.*", ""]
+              "with the start, via and end points.*", "",
+              f"![{name}: the best run's movement]({files['animation']})", "",
+              f"*The best run's learned movement (the lowest final cost of all algorithms' "
+              f"repeats: {MD_LABELS.get(best['algorithm'], best['algorithm'])}, repeat "
+              f"{best['repeat']}), the arm drawn from its forward kinematics: grey, the "
+              "demonstration; red crosses, the via points; orange, the tool's trail; "
+              f"{REPORT_FPS:g} frames per second of the movement.*", ""]
     return lines
 
 
