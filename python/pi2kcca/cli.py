@@ -744,7 +744,9 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     task = task_of(source)
     options = _options_of(args, args.option_names)
     check_options(task, args.algorithm, options)
-    iterations = args.iterations or task.iterations
+    iterations = _budgeted_iterations(args.iterations or (None if args.max_rollouts
+                                                         else task.iterations),
+                                      args.max_rollouts, rollouts_per_iteration(options))
     differences = preset_differences(source)
     # An edited copy of a preset that kept its name gets a folder of its own, not the preset's.
     folder_name = source.name + ("-edited" if differences else "")
@@ -765,6 +767,7 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
              f"iterations, seed {args.seed}, lambda_init {exploration:g}")
     out.event("start", task=source.name, algorithm=args.algorithm, iterations=iterations,
               seed=args.seed, exploration=exploration, output=str(output),
+              max_rollouts=args.max_rollouts, until_success=args.until_success,
               cost_space=task.cost_space,
               tolerances=tolerances_of(task))
     j0 = None
@@ -785,9 +788,14 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
                   mode=mode[-1] if mode is not None and len(mode) else None)
 
     with _StopOnCtrlC(out) as stop:
-        record = execute_run(spec, on_iteration, should_stop=stop.requested)
+        record = execute_run(spec, on_iteration, should_stop=stop.requested,
+                             until_success=args.until_success)
     stopped = record.get("interrupted_after_iteration")
-    iterations = stopped or iterations  # what the files below hold
+    succeeded = record.get("stopped_at_success")
+    iterations = stopped or succeeded or iterations  # what the files below hold
+    if succeeded is not None:
+        out.text(f"stopped after iteration {succeeded} of {spec.iterations}: the mean meets the "
+                 "task's tolerances (--until-success)")
     record["command"] = "pi2kcca " + " ".join(shlex.quote(a) for a in argv)
     write_json_atomic(output / "run.json", record)
     report.export_policy(task, record["final_weights"], output,
@@ -842,9 +850,28 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
               via_errors_mm=record["via_errors_mm"], end_error_mm=record["end_error_mm"],
               within_tolerances=success["at_end"],
               first_success_iteration=success["first_iteration"],
+              stopped_at_success=succeeded,
               rollouts_to_success=success["rollouts_to_success"],
               output=str(output), files=files)
     return 0
+
+
+def _budgeted_iterations(iterations: int | None, max_rollouts: int | None, k: int) -> int:
+    """The updates of `run`: --iterations (else the task's), or as many as --max-rollouts
+    allows at K perturbed roll-outs each (the noise-free evaluations of the mean are not
+    counted, as in rollouts_to_success), whichever is fewer."""
+    if max_rollouts is None:
+        assert iterations is not None
+        return iterations
+    budget = max_rollouts // k
+    if budget < 1:
+        raise UserError(f"--max-rollouts {max_rollouts} is less than one iteration's {k} "
+                        "roll-outs (n_rollouts)")
+    if iterations is None and budget > MAX_ITERATIONS:
+        raise UserError(f"--max-rollouts {max_rollouts} allows {budget:,} iterations of {k} "
+                        f"roll-outs, more than the {MAX_ITERATIONS:,} supported; give "
+                        "--iterations too")
+    return budget if iterations is None else min(iterations, budget)
 
 
 def _fps(text: str) -> float:
@@ -1073,6 +1100,13 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--seed", type=_seed, default=0, metavar="S", help="the optimiser's seed (default: 0)")
     run.add_argument("--output", "-o", type=_folder, metavar="DIR",
                      help="output folder (default: ./results/run-TASK-ALGORITHM)")
+    run.add_argument("--max-rollouts", type=_positive_int, metavar="N",
+                     help="a budget of roll-outs: at most N // K iterations of K perturbed "
+                          "roll-outs (fewer if --iterations says so; the noise-free "
+                          "evaluations of the mean are not counted)")
+    run.add_argument("--until-success", action="store_true",
+                     help="stop after the first iteration whose noise-free mean meets the "
+                          "task's tolerances (mm, `pi2kcca tasks show TASK`)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     _add_output_mode(run)
     run.add_argument("--animate", action="store_true", help="also draw the arm following the "

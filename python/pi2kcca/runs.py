@@ -40,11 +40,16 @@ def policy_trajectory(task, weights) -> "pi2kcca.Trajectory":
 
 def execute_run(spec: RunSpec,
                 on_iteration: Callable[[int, Any], None] | None = None,
-                should_stop: Callable[[], bool] | None = None) -> dict[str, Any]:
+                should_stop: Callable[[], bool] | None = None,
+                until_success: bool = False) -> dict[str, Any]:
     """Performs one run and returns its record (JSON-able). on_iteration(p, optimizer) is called
     after update p = 1..P (the command line's `run` prints the learning curve with it). If
     should_stop() is true after an update p < P, the run ends there: its record is of the p
-    updates made, with ``interrupted_after_iteration`` = p (`run` after Ctrl-C)."""
+    updates made, with ``interrupted_after_iteration`` = p (`run` after Ctrl-C). With
+    ``until_success``, the run ends after the first update whose noise-free mean meets the
+    task's tolerances (the SuccessTracker's first_iteration), with ``stopped_at_success`` = p
+    in its record (`run --until-success`); a run that never meets them does all P updates,
+    and a demonstration that meets them already gets one update."""
     task = task_of(spec.task)
     optimizer = _new_optimizer(task, spec.algorithm, spec.seed, dict(spec.options))
     wanted = set(spec.snapshot_iterations)
@@ -53,6 +58,7 @@ def execute_run(spec: RunSpec,
         snapshots["0"] = optimizer.mean
     success = pi2kcca.SuccessTracker(task, optimizer.n_rollouts)
     success.observe(0, optimizer.mean)
+    stopped = succeeded = None
     for p in range(1, spec.iterations + 1):
         optimizer.step()
         success.observe(p, optimizer.mean)
@@ -60,11 +66,12 @@ def execute_run(spec: RunSpec,
             snapshots[str(p)] = optimizer.mean
         if on_iteration is not None:
             on_iteration(p, optimizer)
+        if until_success and success.first_iteration is not None:
+            succeeded = p
+            break
         if should_stop is not None and p < spec.iterations and should_stop():
             stopped = p
             break
-    else:
-        stopped = None
     final_cost = float(optimizer.evaluate_mean())
     history = {k: to_jsonable(v) for k, v in optimizer.history.items()}
     # history["noise_free_cost"][p] is J of the mean iteration p sampled around, i.e. after p
@@ -96,6 +103,8 @@ def execute_run(spec: RunSpec,
     }
     if stopped is not None:
         record["interrupted_after_iteration"] = stopped
+    if succeeded is not None:
+        record["stopped_at_success"] = succeeded
     return to_jsonable(record)
 
 

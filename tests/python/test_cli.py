@@ -156,3 +156,33 @@ def test_an_unwritable_output_directory_is_one_line(tmp_path):
     message = one_line_error(run("run", "scara-one-via", "--iterations", "1", "--output",
                                  str(blocker)))
     assert "cannot write to the output directory" in message
+
+
+def test_run_max_rollouts_is_a_budget_and_until_success_stops_at_the_first_success(tmp_path):
+    # 55 roll-outs at K = 10 are 5 iterations; with --iterations 3, the fewer.
+    out = run("run", "scara-one-via", "-a", "pi2", "--max-rollouts", "55", "--no-figures",
+              "--quiet", "--output", str(tmp_path / "budget"))
+    assert out.returncode == 0, out.stderr
+    record = json.loads((tmp_path / "budget" / "run.json").read_text())
+    assert record["iterations"] == 5 and len(record["learning_curve"]) == 6
+    out = run("run", "scara-one-via", "-a", "pi2", "--max-rollouts", "55", "--iterations", "3",
+              "--n-rollouts", "5", "--no-figures", "--quiet", "--output", str(tmp_path / "b2"))
+    assert out.returncode == 0, out.stderr
+    assert json.loads((tmp_path / "b2" / "run.json").read_text())["iterations"] == 3
+    # PI^2-CMA on scara-one-via meets the tolerances within about ten iterations (every
+    # repeat of reproduce does): the run stops there, and says so in its record and events.
+    out = run("run", "scara-one-via", "-a", "pi2_cma", "--until-success", "--no-figures",
+              "--jsonl", "--output", str(tmp_path / "success"))
+    assert out.returncode == 0, out.stderr
+    record = json.loads((tmp_path / "success" / "run.json").read_text())
+    first = record["success"]["first_iteration"]
+    assert first is not None and record["stopped_at_success"] == first < 80
+    assert len(record["learning_curve"]) == first + 1 and record["success"]["at_end"]
+    events = [json.loads(line) for line in out.stdout.splitlines()]
+    assert events[0]["event"] == "start" and events[0]["until_success"] is True
+    assert events[-1]["event"] == "done" and events[-1]["stopped_at_success"] == first
+    # A budget smaller than one iteration is refused in one line.
+    out = run("run", "scara-one-via", "--max-rollouts", "9", "--output", str(tmp_path / "x"))
+    assert out.returncode == 2
+    assert one_line_error(out) == ("pi2kcca: error: --max-rollouts 9 is less than one "
+                                   "iteration's 10 roll-outs (n_rollouts)\n")

@@ -560,3 +560,25 @@ def test_an_edited_copy_of_a_preset_does_not_pass_for_it(tmp_path, monkeypatch, 
     assert not (tmp_path / "results" / "run-scara-two-via-pi2_cma_kcca").exists()
     assert f"note: {edited} is named 'scara-two-via' like the preset but differs from it in " \
         "via" in capsys.readouterr().err
+
+
+def test_until_success_ends_a_run_at_the_first_iteration_that_meets_the_tolerances():
+    from pi2kcca.plan import RunSpec
+
+    source = resolve_task("scara-one-via")
+    for seed in range(6):  # every repeat of reproduce meets them within 7-13 iterations
+        spec = RunSpec(source, "pi2_cma", 0, seed, 40, (), ())
+        full = execute_run(spec)
+        first = full["success"]["first_iteration"]
+        if first is not None and first > 0:
+            break
+    else:
+        pytest.fail("no seed of 0..5 met the tolerances within 40 iterations")
+    short = execute_run(spec, until_success=True)
+    assert short["stopped_at_success"] == first and "interrupted_after_iteration" not in short
+    # The same run, cut there: the same curve and mean after `first` updates.
+    assert short["learning_curve"][:-1] == full["learning_curve"][:first]
+    assert len(short["learning_curve"]) == first + 1
+    assert short["success"]["first_iteration"] == first and short["success"]["at_end"]
+    assert short["success"]["rollouts_to_success"] == full["success"]["rollouts_to_success"]
+    assert "stopped_at_success" not in full

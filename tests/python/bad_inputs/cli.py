@@ -97,7 +97,21 @@ def cli_run_cases(corpus: Corpus) -> None:
     for value in ["x", "nan", "-1", "0"]:
         run(f"lambda={value!r}", ["--no-normalise-costs", "--lambda", value],
             ("--lambda",) if value == "x" else ("lambda",))
+    # A budget of roll-outs: not a whole number >= 1, less than one iteration, or more
+    # iterations than supported without --iterations.
+    for value in NOT_NUMBERS + ["-1", "0", "1.5", "1e3", "nan"]:
+        run(f"max-rollouts={value!r}", ["--max-rollouts", value], ("--max-rollouts",))
+    run("max-rollouts-below-one-iteration", ["--max-rollouts", "9"],
+        ("--max-rollouts 9", "10 roll-outs"))
+    run("max-rollouts-below-one-iteration-of-k", ["--max-rollouts", "5", "--n-rollouts", "6"],
+        ("--max-rollouts 5", "6 roll-outs"))
+    corpus.cli(cls, "run-max-rollouts-beyond-the-supported-iterations",
+               lambda folder: ["run", "scara-one-via", "--max-rollouts", "10000020",
+                               "--output", str(folder / "o")],
+               ("--max-rollouts 10000020", "1,000,002 iterations", "--iterations"),
+               text="pi2kcca run scara-one-via --max-rollouts 10000020")
     for name, args, words in [
+        ("until-success-with-a-value", ["--until-success=yes"], ("--until-success",)),
         ("time-varying-noise-with-kcca", ["--time-varying-noise"], ("time_varying_noise",)),
         ("quiet-and-jsonl", ["--jsonl"], ("--jsonl", "--quiet")),
         ("unknown-flag", ["--colour", "red"], ("--colour",)),
@@ -135,7 +149,9 @@ def cli_run_cases(corpus: Corpus) -> None:
     for name, args in [("one iteration", ["--iterations", "1"]),
                        ("PI2-CMA, 2 iterations, options",
                         ["--algorithm", "pi2_cma", "--iterations", "2", "--n-rollouts", "6",
-                         "--exploration", "100", "--control-cost", "0"])]:
+                         "--exploration", "100", "--control-cost", "0"]),
+                       ("a budget of 25 roll-outs, until success",
+                        ["--max-rollouts", "25", "--until-success"])]:
         corpus.cli(cls, f"run-control-{name}",
                    lambda folder, a=args: ["run", "scara-one-via", "--no-figures", "--quiet",
                                            "--output", str(folder / "out"), *a],
