@@ -9,11 +9,11 @@ the time. A planar task such as the SCARA's is drawn from above, any other in 3-
 ``learned/TASK/ALGORITHM/`` folder of ``pi2kcca reproduce`` (``pi2kcca animate``).
 
 A frame is not a new figure: the still parts (axes, ghost path, labels) are drawn once, and
-each frame restores that image and draws the moving artists over it (blitting), about 15 ms a
-frame where a whole 3-D figure takes 150 ms. The frames are taken every 1/fps seconds of the
-movement (and at its end), so the file plays in real time: 20 fps of a 3 s movement is 61
-frames. Every frame of a GIF uses one palette, computed once (Pillow's per-frame palettes
-would cost more than the drawing).
+each frame restores that image and draws the moving artists over it (blitting): 28 ms of CPU
+a frame of the Sawyer in 3-D, where matplotlib's FuncAnimation, which draws the whole figure,
+takes 199 ms (benchmarks/bench_animation.py, docs/animation.md). The frames are taken every
+1/fps seconds of the movement (and at its end), so the file plays in real time: 20 fps of a
+3 s movement is 61 frames. Every frame of a GIF uses one palette, computed once (``_Palette``).
 """
 
 from __future__ import annotations
@@ -217,6 +217,7 @@ def animate(task, trajectory: Any, path: str | os.PathLike, *, fps: float = DEFA
 
     fig = Figure(figsize=(width / DPI, height / DPI), dpi=DPI)
     canvas = FigureCanvasAgg(fig)
+    ax: Any  # an Axes, or an Axes3D
     if view == "top":
         ax = fig.add_axes((0.1, 0.1, 0.64, 0.78))
         pick = [0, 1]
@@ -282,6 +283,7 @@ def animate(task, trajectory: Any, path: str | os.PathLike, *, fps: float = DEFA
 
     canvas.draw()  # the still image, and the 3-D projection the moving artists use
     background = canvas.copy_from_bbox(fig.bbox)
+    still = np.asarray(canvas.buffer_rgba()).copy()  # (height, width, 4) RGBA
     via_pixels = tuple((float(x), float(height - y)) for x, y in
                        ax.transData.transform(_projected(ax, vias, view)))
 
@@ -300,7 +302,7 @@ def animate(task, trajectory: Any, path: str | os.PathLike, *, fps: float = DEFA
         return canvas.buffer_rgba()
 
     if suffix == ".gif":
-        _write_gif(path, frame, len(steps), fps, (width, height))
+        _write_gif(path, frame, len(steps), fps, (width, height), still)
     else:
         _write_mp4(path, frame, len(steps), fps, (width, height))
     return Animation(Path(path), tuple(steps), fps, width, height, view, via_pixels)
@@ -352,8 +354,8 @@ class _Palette:
     mean, so white would come out (252, 252, 252)). Pillow's own mapping onto a palette goes
     through a cache of 4-level cells and does not always pick the nearest entry (it sent white
     to (248, 249, 251)); this one remembers the nearest entry of each 24-bit colour met, in a
-    table of 2^24 entries, so that a frame costs one look-up per pixel: frames have a few
-    thousand colours (antiailasing of a handful) and share most of them."""
+    table of 2^24 entries, so that a pixel costs one look-up: frames have a few thousand
+    colours (the antialiasing of a handful) and share most of them."""
 
     UNKNOWN = 0xFFFF
 
@@ -369,9 +371,8 @@ class _Palette:
         self.flat = entries.ravel().tolist()
         self.table = np.full(1 << 24, self.UNKNOWN, dtype=np.uint16)
 
-    def indexed(self, rgba: memoryview, size: tuple[int, int]) -> PIL.Image.Image:
-        """A frame's RGBA pixels as a P image of this palette."""
-        key = np.asarray(rgba).view("<u4")[..., 0] & 0xFFFFFF  # R | G << 8 | B << 16
+    def indices(self, key: np.ndarray) -> np.ndarray:
+        """The palette index of each 24-bit colour of ``key`` (R | G << 8 | B << 16)."""
         index = self.table[key]
         unknown = index == self.UNKNOWN
         if unknown.any():
@@ -380,17 +381,32 @@ class _Palette:
             self.table[new] = ((rgb[:, None, :] - self.entries[None]) ** 2).sum(axis=2).argmin(
                 axis=1)
             index = self.table[key]
-        image = PIL.Image.frombuffer("P", size, index.astype(np.uint8).tobytes(), "raw", "P",
-                                     0, 1)
-        image.putpalette(self.flat)
-        return image
+        return index.astype(np.uint8)
 
 
-def _write_gif(path, frame, n: int, fps: float, size: tuple[int, int]) -> None:
+def _colours(rgba: Any) -> np.ndarray:
+    # A frame's pixels as 24-bit colours, R | G << 8 | B << 16 (the bytes are R, G, B, A).
+    return np.asarray(rgba).view("<u4")[..., 0] & 0xFFFFFF
+
+
+def _write_gif(path, frame, n: int, fps: float, size: tuple[int, int],
+               background: np.ndarray) -> None:
     last = np.asarray(frame(n - 1))[..., :3].copy()
     first = np.asarray(frame(0))[..., :3].copy()
     palette = _Palette([first, last])
-    images = [palette.indexed(frame(k), size) for k in range(n)]
+    # A frame differs from the still background only where the moving artists are (a tenth
+    # of it or less): only those pixels are looked up.
+    still = _colours(background)
+    still_index = palette.indices(still)
+    images = []
+    for k in range(n):
+        key = _colours(frame(k))
+        moved = key != still
+        index = still_index.copy()
+        index[moved] = palette.indices(key[moved])
+        image = PIL.Image.frombuffer("P", size, index.tobytes(), "raw", "P", 0, 1)
+        image.putpalette(palette.flat)
+        images.append(image)
     with atomic_file(path, binary=True) as stream:
         images[0].save(stream, format="GIF", save_all=True, append_images=images[1:],
                        duration=round(1000 / fps), loop=0, optimize=False)
