@@ -111,15 +111,20 @@ def frame_steps(times: np.ndarray, fps: float) -> list[int]:
     start, and the last step (so the last frame is the end of the movement)."""
     times = np.asarray(times, dtype=float)
     span = times[-1] - times[0]
+    # (+ 1e-9: 3 s x 20 fps may come out as 59.999...; its 60th frame is at the end)
     wanted = times[0] + np.arange(math.floor(span * fps + 1e-9) + 1) / fps
-    right = np.clip(np.searchsorted(times, wanted), 1, max(len(times) - 1, 1))
-    left = right - 1
-    nearest = np.where(np.abs(times[left] - wanted) <= np.abs(times[right] - wanted), left,
-                       right) if len(times) > 1 else np.zeros(len(wanted), dtype=int)
-    steps = [int(s) for s in nearest]
+    steps = [int(s) for s in _nearest(times, wanted)]
     if steps[-1] != len(times) - 1:
         steps.append(len(times) - 1)
     return steps
+
+
+def _nearest(times: np.ndarray, wanted: np.ndarray) -> np.ndarray:
+    """The index of the time nearest to each wanted time (of a tie, the earlier), in times
+    that increase; the first or the last beyond them."""
+    right = np.clip(np.searchsorted(times, wanted), 0, len(times) - 1)
+    left = np.clip(right - 1, 0, None)
+    return np.where(np.abs(wanted - times[left]) <= np.abs(times[right] - wanted), left, right)
 
 
 def _checked_fps(fps: Any) -> float:
@@ -170,14 +175,6 @@ def _movement(task, trajectory: Any) -> tuple[np.ndarray, np.ndarray]:
     return times, positions
 
 
-def _nearest(times: np.ndarray, wanted: np.ndarray) -> np.ndarray:
-    # The demonstration's step at each frame's time (its last step after it ends).
-    index = np.clip(np.searchsorted(times, wanted - 1e-12), 0, len(times) - 1)
-    earlier = np.clip(index - 1, 0, len(times) - 1)
-    return np.where(np.abs(times[earlier] - wanted) < np.abs(times[index] - wanted), earlier,
-                    index)
-
-
 def animate(task, trajectory: Any, path: str | os.PathLike, *, fps: float = DEFAULT_FPS,
             title: str | None = None, view: str = "auto",
             size: tuple[int, int] = DEFAULT_SIZE) -> Animation:
@@ -201,6 +198,7 @@ def animate(task, trajectory: Any, path: str | os.PathLike, *, fps: float = DEFA
     links = list(task.chain.link_names)
     demo = task.demonstration
     demo_times = np.asarray(demo.grid.times, dtype=float)
+    # The demonstration's step at each frame's time (its last after it ends, if it is shorter).
     demo_steps = _nearest(demo_times, times[steps] - times[0] + demo_times[0])
     mm = 1e3
     arm = np.stack([solver.positions(positions[steps], link) for link in links], axis=1) * mm
@@ -278,7 +276,8 @@ def animate(task, trajectory: Any, path: str | os.PathLike, *, fps: float = DEFA
         Line2D([], [], marker="o", markersize=7, color="#2ca02c", markeredgecolor="black",
                linestyle="none", label="start point"),
         Line2D([], [], marker="s", markersize=7, color="#444444", markeredgecolor="black",
-               linestyle="none", label="end point")], loc="center right", fontsize=8, frameon=False)
+               linestyle="none", label="end point")],
+        loc="center right", fontsize=8, frameon=False)
     fig.suptitle(title if title is not None else task.name, fontsize=10)
 
     canvas.draw()  # the still image, and the 3-D projection the moving artists use
