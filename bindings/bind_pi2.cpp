@@ -155,6 +155,39 @@ void bind_pi2(py::module_& m) {
           "PI^2-CMA: Eq. (6) on the exploration eps ('exploration') or on the projected "
           "corrections M_i eps ('corrections').")
       .def_property(
+          "step_size_control",
+          [](const OptimizerConfig& c) { return step_size_control_name(c.step_size_control); },
+          [](OptimizerConfig& c, const std::string& v) {
+            c.step_size_control = parse_step_size_control(v);
+          },
+          "A step size s on top of the covariance, roll-outs drawn from N(0, s Sigma_d), s in "
+          "[covariance_floor, 1]: 'none' (s = 1, the paper's), 'success_rule' (s grows after "
+          "an update that brought J of the mean below every J before, shrinks otherwise) or 'anneal' (s <- "
+          "step_size_decay s every update).")
+      .def_property(
+          "cost_to_go",
+          [](const OptimizerConfig& c) {
+            return c.cost_to_go == CostToGo::kPerStep ? "per_step" : "total";
+          },
+          [](OptimizerConfig& c, const std::string& v) {
+            if (v == "per_step")
+              c.cost_to_go = CostToGo::kPerStep;
+            else if (v == "total")
+              c.cost_to_go = CostToGo::kTotal;
+            else
+              fail("cost_to_go must be 'per_step' or 'total', got '", v, "'");
+          },
+          "step(): S of Eq. (3) per step ('per_step', the paper's) or the roll-out's total cost "
+          "at every step ('total': reward-weighted averaging on J).")
+      .def_readwrite("step_size_target", &OptimizerConfig::step_size_target,
+                     "success_rule: the fraction of successful updates at which s stays put, "
+                     "in (0, 1).")
+      .def_readwrite("step_size_rate", &OptimizerConfig::step_size_rate,
+                     "success_rule: log s changes by +rate (1 - target) after an update that "
+                     "lowered J, by -rate target otherwise; in (0, 10].")
+      .def_readwrite("step_size_decay", &OptimizerConfig::step_size_decay,
+                     "anneal: s is multiplied by this after every update, in (0, 1].")
+      .def_property(
           "kcca_t_max", [](const OptimizerConfig& c) { return c.kcca.t_max; },
           [](OptimizerConfig& c, double v) { c.kcca.t_max = v; },
           "T_max: the outer loop records KCCA patterns when the decline rate exceeds it.")
@@ -295,6 +328,13 @@ void bind_pi2(py::module_& m) {
             return locked_without_gil(o, [](Optimizer& opt) { return opt.evaluate_mean(); });
           },
           "J (Eq. (17)) of the current mean.")
+      .def_property_readonly(
+          "exploration_scale",
+          [](SharedOptimizer& o) {
+            return locked(o, [](Optimizer& opt) { return opt.exploration_scale(); });
+          },
+          "s, the step size the next ask() explores with (roll-outs from N(0, s Sigma_d)); 1 "
+          "unless step_size_control is on.")
       .def_property_readonly("mean", state_array([](const Optimizer& o) { return o.mean(); }),
                              "Mean weights (D, M).")
       .def_property_readonly(
@@ -350,6 +390,11 @@ void bind_pi2(py::module_& m) {
             out["noise_free_cost"] = to_numpy(noise_free);
             out["best_cost"] = to_numpy(best);
             out["mean_cost"] = to_numpy(mean);
+            if (o.config().step_size_control != StepSizeControl::kNone) {
+              Eigen::VectorXd scale(h.size());
+              for (size_t p = 0; p < h.size(); ++p) scale[p] = h[p].exploration_scale;
+              out["exploration_scale"] = to_numpy(scale);
+            }
             if (outer) {
               Eigen::VectorXd decline(h.size());
               RowMatrixXd correlations(h.size(), o.n_dofs() - 1);
@@ -370,6 +415,7 @@ void bind_pi2(py::module_& m) {
             return out;
           },
           "Per iteration: noise_free_cost (J of the mean sampled around), best_cost, mean_cost; "
+          "with step-size control exploration_scale (s after the update); "
           "with the KCCA variants also mode (the mode the next iteration explores in), "
           "decline_rate T_r, correlations (first canonical correlation per joint d >= 2), "
           "kcca_fallback and note.");

@@ -591,3 +591,189 @@ TEST(Optimizer, HugeRollOutCountsAreRefusedBeforeAllocating) {
   config.n_rollouts = 1000;
   EXPECT_EQ(pi2kcca::Optimizer(dmp, cost, config).n_rollouts(), 1000);
 }
+
+// --- Step-size control (docs/algorithms.md, "Step-size control") -------------------------
+
+namespace {
+
+// Tells the tiny problem's optimiser costs that do not matter and the given noise-free costs.
+void tell_noise_free(Optimizer& o, double noise_free_cost) {
+  o.ask();
+  RowMatrixXd costs(3, 4);
+  costs << 1.0, 2.0, 0.5, 3.0, 0.2, 1.0, 2.5, 1.0, 3.0, 0.1, 0.2, 0.4;
+  o.tell(costs, noise_free_cost);
+}
+
+}  // namespace
+
+TEST(StepSize, SuccessRuleByHand) {
+  // target 0.5, rate 0.2: log s += 0.1 when J falls below every J before it, -= 0.1
+  // otherwise (equal is no success); the first tell has nothing to compare with; s <= 1.
+  OptimizerConfig c = tiny_config(Algorithm::kPi2);
+  c.step_size_control = pi2kcca::StepSizeControl::kSuccessRule;
+  c.step_size_target = 0.5;
+  c.step_size_rate = 0.2;
+  Optimizer o(Eigen::MatrixXd::Zero(1, 2), tiny_basis(), c);
+  Optimizer plain(Eigen::MatrixXd::Zero(1, 2), tiny_basis(), tiny_config(Algorithm::kPi2));
+  const std::vector<double> j = {10.0, 11.0, 12.0, 9.0, 9.5, 8.0, 8.0, 5.0, 4.0, 3.0};
+  const std::vector<double> expected = {1.0, std::exp(-0.1), std::exp(-0.2), std::exp(-0.1),
+                                        std::exp(-0.2), std::exp(-0.1), std::exp(-0.2),
+                                        std::exp(-0.1), 1.0, 1.0};
+  for (size_t p = 0; p < j.size(); ++p) {
+    // PI^2 keeps lambda_init I, so this iteration's exploration is sqrt(s) times the unscaled
+    // optimiser's (the same normal draws; s is the value before this update).
+    const double s = o.exploration_scale();
+    o.ask();
+    plain.ask();
+    EXPECT_LT((o.exploration() - std::sqrt(s) * plain.exploration()).norm(),
+              1e-14 * plain.exploration().norm()) << p;
+    tell_noise_free(o, j[p]);
+    tell_noise_free(plain, j[p]);
+    EXPECT_NEAR(o.exploration_scale(), expected[p], 1e-14) << p;
+    EXPECT_EQ(o.history().back().exploration_scale, o.exploration_scale());
+  }
+  EXPECT_EQ(plain.exploration_scale(), 1.0);
+  // Without the noise-free cost the rule cannot tell success; refused, state unchanged.
+  o.ask();
+  EXPECT_THROW(o.tell(RowMatrixXd::Ones(3, 4)), std::invalid_argument);
+  EXPECT_EQ(o.history().size(), j.size());
+}
+
+TEST(StepSize, AnnealingDecaysToTheFloor) {
+  OptimizerConfig c = tiny_config(Algorithm::kPi2Cma);
+  c.step_size_control = pi2kcca::StepSizeControl::kAnneal;
+  c.step_size_decay = 0.5;
+  c.covariance_floor = 1e-3;
+  Optimizer o(Eigen::MatrixXd::Zero(1, 2), tiny_basis(), c);
+  for (int p = 1; p <= 12; ++p) {
+    tell_noise_free(o, 1.0);
+    EXPECT_DOUBLE_EQ(o.exploration_scale(), std::max(std::pow(0.5, p), 1e-3)) << p;
+    // The covariance learns the shape of the unscaled exploration: its floor stays floor I.
+    const Eigen::VectorXd l =
+        Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(o.covariance(0)).eigenvalues();
+    EXPECT_GE(l.minCoeff(), (1.0 - 1e-9) * c.covariance_floor * c.exploration) << p;
+  }
+}
+
+TEST(StepSize, CmaCovarianceLearnsTheUnscaledShape) {
+  // Eq. (7) of exploration drawn from s Sigma, divided by s: the tiny case's literal covariance
+  // of the unscaled draws (learning rate 1, s = 0.25 from the first update on).
+  OptimizerConfig c = tiny_config(Algorithm::kPi2Cma);
+  c.step_size_control = pi2kcca::StepSizeControl::kAnneal;
+  c.step_size_decay = 0.25;
+  Optimizer o(Eigen::MatrixXd::Zero(1, 2), tiny_basis(), c);
+  tell_noise_free(o, 1.0);
+  ASSERT_EQ(o.exploration_scale(), 0.25);
+  const Eigen::MatrixXd samples = o.ask();
+  std::vector<Eigen::VectorXd> eps;
+  for (int k = 0; k < 3; ++k) eps.push_back((samples.col(k) - o.mean().row(0).transpose()) / 0.5);
+  RowMatrixXd costs(3, 4);
+  costs << 1.0, 2.0, 0.5, 3.0, 0.2, 1.0, 2.5, 1.0, 3.0, 0.1, 0.2, 0.4;
+  o.tell(costs, 1.0);
+  const Reference r = literal_update(tiny_basis(), costs, eps, 10.0);
+  EXPECT_LT((o.covariance(0) - r.covariance).norm(), 1e-12 * r.covariance.norm());
+}
+
+TEST(StepSize, SuccessRuleShrinksExplorationOnAQuadraticBowl) {
+  // J(w) = |w - w*|^2 told as totals: the mean converges to w*, s falls with the distance,
+  // and the covariance stays symmetric positive definite.
+  const Eigen::Vector2d target(3.0, -2.0);
+  for (Algorithm a : {Algorithm::kPi2, Algorithm::kPi2Cma}) {
+    for (std::uint64_t seed : {1u, 2u, 3u}) {
+      OptimizerConfig c;
+      c.algorithm = a;
+      c.exploration = 1.0;
+      c.step_size_control = pi2kcca::StepSizeControl::kSuccessRule;
+      c.seed = seed;
+      Optimizer o(Eigen::MatrixXd::Zero(1, 2), tiny_basis(), c);
+      Optimizer fixed(Eigen::MatrixXd::Zero(1, 2), tiny_basis(), [&] {
+        OptimizerConfig f = c;
+        f.step_size_control = pi2kcca::StepSizeControl::kNone;
+        return f;
+      }());
+      auto run = [&](Optimizer& opt) {
+        RowMatrixXd totals(c.n_rollouts, 1);
+        for (int p = 0; p < 400; ++p) {
+          const Eigen::MatrixXd& x = opt.ask();
+          for (int k = 0; k < c.n_rollouts; ++k)
+            totals(k, 0) = (x.col(k) - target).squaredNorm();
+          opt.tell(totals, (opt.mean().row(0).transpose() - target).squaredNorm());
+        }
+        return (opt.mean().row(0).transpose() - target).squaredNorm();
+      };
+      const double controlled = run(o), uncontrolled = run(fixed);
+      EXPECT_LT(o.exploration_scale(), 0.05) << seed;
+      EXPECT_LT(controlled, 1e-3) << seed;
+      EXPECT_LT(controlled, 0.1 * uncontrolled) << seed;  // below the fixed step's noise floor
+      const Eigen::LLT<Eigen::MatrixXd> llt(o.covariance(0));
+      EXPECT_EQ(llt.info(), Eigen::Success);
+      EXPECT_EQ(o.covariance(0), o.covariance(0).transpose());
+    }
+  }
+}
+
+TEST(StepSize, DeterministicAndAllocationFree) {
+  const Problem p = scara_like();
+  for (auto control : {pi2kcca::StepSizeControl::kSuccessRule, pi2kcca::StepSizeControl::kAnneal}) {
+    auto run = [&](std::uint64_t seed) {
+      OptimizerConfig c;
+      c.exploration = 300.0;
+      c.step_size_control = control;
+      c.seed = seed;
+      c.covariance_floor = 1e-12;  // bounds that do not bind: see StepAllocatesNothing
+      c.covariance_ceiling = 1e12;
+      Optimizer o(p.dmp, p.cost, c);
+      o.step();
+      Eigen::internal::set_is_malloc_allowed(false);
+      for (int i = 0; i < 3; ++i) o.step();
+      Eigen::internal::set_is_malloc_allowed(true);
+      for (int i = 0; i < 20; ++i) o.step();
+      std::vector<double> h;
+      for (const auto& r : o.history()) h.push_back(r.noise_free_cost + r.exploration_scale);
+      return h;
+    };
+    EXPECT_EQ(run(7), run(7));
+    EXPECT_NE(run(7), run(8));
+  }
+}
+
+TEST(StepSize, OptionsAreChecked) {
+  const auto make = [](auto set) {
+    OptimizerConfig c;
+    set(c);
+    return Optimizer(Eigen::MatrixXd::Zero(1, 2), tiny_basis(), c);
+  };
+  EXPECT_THROW(make([](OptimizerConfig& c) { c.step_size_target = 0.0; }), std::invalid_argument);
+  EXPECT_THROW(make([](OptimizerConfig& c) { c.step_size_target = 1.0; }), std::invalid_argument);
+  EXPECT_THROW(make([](OptimizerConfig& c) { c.step_size_rate = 0.0; }), std::invalid_argument);
+  EXPECT_THROW(make([](OptimizerConfig& c) { c.step_size_rate = std::nan(""); }),
+               std::invalid_argument);
+  EXPECT_THROW(make([](OptimizerConfig& c) { c.step_size_decay = 1.5; }), std::invalid_argument);
+  EXPECT_THROW(make([](OptimizerConfig& c) { c.step_size_decay = 0.0; }), std::invalid_argument);
+  EXPECT_EQ(pi2kcca::parse_step_size_control("anneal"), pi2kcca::StepSizeControl::kAnneal);
+  EXPECT_THROW(pi2kcca::parse_step_size_control("annealing"), std::invalid_argument);
+}
+
+TEST(StepSize, TotalCostToGoEqualsTellingTotals) {
+  // cost_to_go = kTotal in step() is tell() of the K roll-outs' totals, bit for bit.
+  const Problem p = scara_like();
+  OptimizerConfig c;
+  c.exploration = 300.0;
+  c.seed = 9;
+  OptimizerConfig total = c;
+  total.cost_to_go = pi2kcca::CostToGo::kTotal;
+  Optimizer inside(p.dmp, p.cost, total);
+  Optimizer outside(p.dmp.weights(), p.dmp.basis_matrix(p.cost.grid()), c);
+  pi2kcca::DmpRollout roller(p.dmp, p.cost.grid(), c.n_rollouts);
+  RowMatrixXd costs(c.n_rollouts, p.cost.n_steps());
+  for (int i = 0; i < 5; ++i) {
+    inside.step();
+    Eigen::MatrixXd samples = outside.ask();
+    roller.run(samples);
+    p.cost.evaluate(roller, costs);
+    const RowMatrixXd totals = costs.rowwise().sum();
+    outside.tell(totals);
+  }
+  EXPECT_EQ(inside.mean(), outside.mean());
+  EXPECT_EQ(inside.covariance(0), outside.covariance(0));
+}

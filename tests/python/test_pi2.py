@@ -237,3 +237,95 @@ def test_covariance_ceiling_bounds_the_eigenvalues():
         assert eigenvalues.max() <= 1e-6 * (1 + 1e-9)
     with pytest.raises(ValueError, match="covariance_ceiling"):
         tiny(covariance_ceiling=1e-7)
+
+
+# --- Step-size control (docs/algorithms.md, "Step-size control") ---------------------------
+
+# J after 40 updates, the sum of the covariances and of the mean, seed 5, the presets'
+# exploration: computed by the library before step-size control existed (float.hex). The
+# default (step_size_control="none") must reproduce them bit for bit.
+PINNED = {
+    ("scara-two-via", "pi2"): ("0x1.cce35a48013d5p+29", "0x1.1940000000000p+13",
+                               "-0x1.9bd32f4231a72p+12"),
+    ("scara-two-via", "pi2_cma"): ("0x1.91e3280071f37p+28", "0x1.3b102fba5777dp+13",
+                                   "-0x1.c7b335dac0baap+12"),
+    ("sawyer-one-via", "pi2"): ("0x1.d1351ee09373dp+33", "0x1.d4c0000000000p+15",
+                                "-0x1.7df9df60e383cp+13"),
+    ("sawyer-one-via", "pi2_cma"): ("0x1.8844405fa734dp+33", "0x1.2a6a7a7c868d0p+16",
+                                    "-0x1.52129d3828300p+13"),
+}
+
+
+@pytest.mark.parametrize("preset, algorithm", sorted(PINNED))
+@pytest.mark.parametrize("explicit", [False, True])
+def test_without_step_size_control_the_results_are_todays_bit_for_bit(preset, algorithm,
+                                                                        explicit):
+    from pi2kcca.plan import _new_optimizer
+    from pi2kcca.task_files import resolve_task, task_of
+
+    options = {"step_size_control": "none"} if explicit else {}
+    opt = _new_optimizer(task_of(resolve_task(preset)), algorithm, 5, options)
+    opt.run(40)
+    got = (float(opt.evaluate_mean()).hex(), float(opt.covariances.sum()).hex(),
+           float(opt.mean.sum()).hex())
+    assert got == PINNED[(preset, algorithm)]
+    assert opt.exploration_scale == 1.0
+    assert "exploration_scale" not in opt.history
+
+
+def test_step_size_options_round_trip_and_are_recorded():
+    config = pi2kcca.OptimizerConfig()
+    assert (config.step_size_control, config.step_size_target, config.step_size_rate,
+            config.step_size_decay, config.cost_to_go) == ("none", 0.2, 0.5, 0.995, "per_step")
+    grid, dmp, cost = scara_problem()
+    opt = pi2kcca.Optimizer(dmp, cost, exploration=300.0, seed=4, step_size_control="anneal",
+                            step_size_decay=0.9)
+    opt.run(5)
+    assert opt.config.step_size_control == "anneal"
+    np.testing.assert_allclose(opt.history["exploration_scale"], 0.9 ** np.arange(1, 6),
+                               rtol=1e-14)
+    assert opt.exploration_scale == opt.history["exploration_scale"][-1]
+
+
+@pytest.mark.parametrize(
+    "options, message",
+    [
+        (dict(step_size_control="success"), "step_size_control must be one of"),
+        (dict(step_size_target=1.0), "step_size_target must be in \\(0, 1\\)"),
+        (dict(step_size_rate=-1.0), "step_size_rate must be in"),
+        (dict(step_size_decay=1.01), "step_size_decay must be in \\(0, 1\\]"),
+        (dict(cost_to_go="totals"), "cost_to_go must be 'per_step' or 'total'"),
+    ],
+)
+def test_bad_step_size_options(options, message):
+    with pytest.raises(ValueError, match=message):
+        pi2kcca.Optimizer.external([[0.0, 0.0]], BASIS, **options)
+
+
+def test_success_rule_needs_the_noise_free_cost():
+    opt = pi2kcca.Optimizer.external([[0.0, 0.0]], BASIS, n_rollouts=3,
+                                     step_size_control="success_rule")
+    opt.ask()
+    with pytest.raises(ValueError, match="success_rule' needs the noise-free cost"):
+        opt.tell(COSTS)
+    assert len(opt.history["noise_free_cost"]) == 0
+    opt.tell(COSTS, noise_free_cost=1.0)
+    assert opt.exploration_scale == 1.0  # nothing to compare the first J with
+
+
+def test_success_rule_converges_on_a_quadratic_bowl_and_is_deterministic():
+    target = np.array([3.0, -2.0])
+
+    def run(seed, control):
+        opt = pi2kcca.Optimizer.external([[0.0, 0.0]], BASIS, exploration=1.0, seed=seed,
+                                         step_size_control=control)
+        for _ in range(300):
+            x = opt.ask()[:, 0, :]  # (K, D, M): one joint
+            totals = ((x - target) ** 2).sum(axis=1)
+            opt.tell(totals, noise_free_cost=float(((opt.mean[0] - target) ** 2).sum()))
+        return opt
+
+    a, b, fixed = run(3, "success_rule"), run(3, "success_rule"), run(3, "none")
+    np.testing.assert_array_equal(a.history["noise_free_cost"], b.history["noise_free_cost"])
+    assert a.exploration_scale < 0.05
+    assert a.history["noise_free_cost"][-1] < 0.1 * fixed.history["noise_free_cost"][-1]

@@ -1,5 +1,6 @@
 #include "pi2kcca/pi2/optimizer.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -20,6 +21,22 @@ Algorithm parse_algorithm(const std::string& name) {
                       Algorithm::kPi2CmaKcca})
     if (algorithm_name(a) == name) return a;
   fail("algorithm must be one of 'pi2', 'pi2_cma', 'pi2_kcca', 'pi2_cma_kcca', got '", name, "'");
+}
+
+std::string step_size_control_name(StepSizeControl control) {
+  switch (control) {
+    case StepSizeControl::kNone: return "none";
+    case StepSizeControl::kSuccessRule: return "success_rule";
+    case StepSizeControl::kAnneal: return "anneal";
+  }
+  return "?";
+}
+
+StepSizeControl parse_step_size_control(const std::string& name) {
+  for (StepSizeControl c :
+       {StepSizeControl::kNone, StepSizeControl::kSuccessRule, StepSizeControl::kAnneal})
+    if (step_size_control_name(c) == name) return c;
+  fail("step_size_control must be one of 'none', 'success_rule', 'anneal', got '", name, "'");
 }
 
 namespace {
@@ -43,6 +60,15 @@ OptimizerConfig validated(OptimizerConfig config) {
   require(config.covariance_ceiling > config.covariance_floor,
           "covariance_ceiling must be > covariance_floor (", config.covariance_floor, "), got ",
           config.covariance_ceiling);
+  // Checked whatever step_size_control is, as the KCCA options below.
+  require(config.step_size_target > 0.0 && config.step_size_target < 1.0,
+          "step_size_target must be in (0, 1) (a fraction of updates), got ",
+          config.step_size_target);
+  require(config.step_size_rate > 0.0 && config.step_size_rate <= 10.0,
+          "step_size_rate must be in (0, 10] (a change of log s per update), got ",
+          config.step_size_rate);
+  require(config.step_size_decay > 0.0 && config.step_size_decay <= 1.0,
+          "step_size_decay must be in (0, 1], got ", config.step_size_decay);
   // The KCCA options are checked whatever the algorithm (PI^2 and PI^2-CMA do not use them): a
   // bad value is a mistake, and would surface only when the algorithm is changed. Kcca's
   // constructor checks the kernel and the regularisation.
@@ -87,7 +113,7 @@ Optimizer::Optimizer(const Dmp& dmp, const Cost& cost, const OptimizerConfig& co
                        RowMatrixXd::Zero(K + 1, N),
                        Eigen::MatrixXd::Zero(M, (time_varying_ ? N : 1) * (K + 1) * D),
                        DmpRollout(dmp, cost.grid(), 1), RowMatrixXd::Zero(1, N),
-                       Eigen::MatrixXd::Zero(M, D)});
+                       Eigen::MatrixXd::Zero(M, D), RowMatrixXd::Zero(K, 1)});
   initialise(dmp.weights());
 }
 
@@ -184,12 +210,17 @@ void Optimizer::sample() {
   // mode joints d >= 2 explore around the sample predicted from joint 1's (Section 4.2), which
   // is why joint 1 comes first in every roll-out.
   const bool predicting = outer_ && outer_->predicting();
+  // With step-size control the roll-outs explore with s Sigma_d: eps = sqrt(s) L_d z. Without
+  // it s is 1 and nothing is multiplied, so that the paper's algorithms stay bit for bit.
+  const bool scaled = scale_ != 1.0;
+  const double deviation = std::sqrt(scale_);
   for (int k = 0; k < K; ++k)
     for (int i = 0; i < copies; ++i)
       for (int d = 0; d < D; ++d) {
         for (int m = 0; m < M; ++m) normals_[m] = standard_normal();
         const int column = (k * copies + i) * D + d;
         exploration_.col(column).noalias() = factors_[d].matrixL() * normals_;
+        if (scaled) exploration_.col(column) *= deviation;
         if (predicting && d > 0) {
           outer_->predict(d, samples_.col((k * copies + i) * D), mean_, predicted_);
           samples_.col(column) = predicted_ + exploration_.col(column);
@@ -217,6 +248,10 @@ void Optimizer::tell(const Eigen::Ref<const RowMatrixXd>& costs, double noise_fr
   require_finite(costs, "costs");
   require(!std::isinf(noise_free_cost), "noise_free_cost must be finite or NaN (unknown), got ",
           noise_free_cost);
+  require(config_.step_size_control != StepSizeControl::kSuccessRule ||
+              std::isfinite(noise_free_cost),
+          "step_size_control 'success_rule' needs the noise-free cost J of the current mean in "
+          "every tell(); pass noise_free_cost");
   require(!outer_ || std::isfinite(noise_free_cost),
           "the KCCA variants need the noise-free cost J of the current mean in every tell(); "
           "pass noise_free_cost");
@@ -233,8 +268,12 @@ void Optimizer::tell(const Eigen::Ref<const RowMatrixXd>& costs, double noise_fr
     const double ceiling = config_.covariance_ceiling * config_.exploration;
     // The KCCA variants keep joint 1 on vanilla PI^2 (Section 4.3, last paragraph).
     for (int d = outer_ ? 1 : 0; d < D; ++d) {
-      covariance_update_.compute(update_, exploration_, time_varying_, d, floor,
+      // Eq. (7) of exploration drawn from s Sigma is s times Eq. (7) of the unscaled one: the
+      // covariance learns the shape, s the size (as CMA-ES divides by its step size). Flooring
+      // at s floor and dividing by s floors the unscaled matrix at floor.
+      covariance_update_.compute(update_, exploration_, time_varying_, d, floor * scale_,
                                  config_.covariance_samples, new_covariance_);
+      if (scale_ != 1.0) new_covariance_ *= 1.0 / scale_;
       const double c = config_.covariance_learning_rate;
       covariances_[d] = (1.0 - c) * covariances_[d] + c * new_covariance_;
       // Both terms have eigenvalues >= floor, so their convex combination has too: only the
@@ -245,8 +284,10 @@ void Optimizer::tell(const Eigen::Ref<const RowMatrixXd>& costs, double noise_fr
     }
   }
   mean_ += correction_;
+  update_step_size(noise_free_cost);
 
   IterationRecord record;
+  record.exploration_scale = scale_;
   record.noise_free_cost = noise_free_cost;
   record.best_cost = std::numeric_limits<double>::infinity();
   record.mean_cost = 0.0;
@@ -265,6 +306,31 @@ void Optimizer::tell(const Eigen::Ref<const RowMatrixXd>& costs, double noise_fr
   }
   history_.push_back(record);
   asked_ = false;
+}
+
+// s after an update (docs/algorithms.md, "Step-size control"); kept in [covariance_floor, 1]:
+// never more exploration than the covariance alone, and never collapsed below its floor.
+void Optimizer::update_step_size(double noise_free_cost) {
+  switch (config_.step_size_control) {
+    case StepSizeControl::kNone: return;
+    case StepSizeControl::kSuccessRule: {
+      // J of the mean sampled around now tells whether the updates so far have found a mean
+      // better than any before (a success), as a (1+1)-ES compares its offspring with the
+      // best parent. Compared with the previous J instead, a mean that wanders at the noise
+      // floor succeeds half the time, and s never shrinks (measured: s stayed at 1 on
+      // scara-two-via). At the target success rate the expected change of log s is 0
+      // (Rechenberg's 1/5 rule at 0.2).
+      if (std::isfinite(best_noise_free_cost_)) {
+        const double r = config_.step_size_rate, target = config_.step_size_target;
+        scale_ *= noise_free_cost < best_noise_free_cost_ ? std::exp(r * (1.0 - target))
+                                                          : std::exp(-r * target);
+      }
+      if (!(noise_free_cost >= best_noise_free_cost_)) best_noise_free_cost_ = noise_free_cost;
+      break;
+    }
+    case StepSizeControl::kAnneal: scale_ *= config_.step_size_decay; break;
+  }
+  scale_ = std::min(std::max(scale_, config_.covariance_floor), 1.0);
 }
 
 void Optimizer::step() {
@@ -290,7 +356,13 @@ void Optimizer::step() {
     require_finite(task.costs, "the costs of this iteration's roll-outs (row K is the mean's; a "
                                "roll-out overflowed a double: lower the exploration or the "
                                "weights)");
-  tell(task.costs.topRows(K), task.costs.row(K).sum());
+  if (config_.cost_to_go == CostToGo::kTotal) {
+    // Every step's cost-to-go is the roll-out's total: tell() of the K totals.
+    task.totals = task.costs.topRows(K).rowwise().sum();
+    tell(task.totals, task.costs.row(K).sum());
+  } else {
+    tell(task.costs.topRows(K), task.costs.row(K).sum());
+  }
 }
 
 double Optimizer::evaluate_mean() {

@@ -25,6 +25,25 @@ namespace pi2kcca {
 
 enum class Algorithm { kPi2, kPi2Cma, kPi2Kcca, kPi2CmaKcca };
 
+/// A scalar step size on top of the exploration covariance (docs/algorithms.md, "Step-size
+/// control"): the roll-outs explore with s Sigma_d, where s (a factor of the variance) starts at
+/// 1 and stays in [covariance_floor, 1]. The paper has no such factor (kNone, the default).
+enum class StepSizeControl {
+  kNone,         ///< s = 1 throughout: PI^2 and PI^2-CMA as the paper writes them
+  kSuccessRule,  ///< s grows when J of the mean falls below every J before, shrinks otherwise
+  kAnneal,       ///< s <- step_size_decay s after every update
+};
+
+/// What step() tells the update as the cost-to-go S_{k,i} of Eq. (3).
+enum class CostToGo {
+  kPerStep,  ///< sum_{j >= i} c_{k,j}: Eq. (3) as written (the default)
+  kTotal,    ///< S_{k,0} at every step: reward-weighted averaging on the total cost J
+};
+
+/// "none", "success_rule", "anneal".
+std::string step_size_control_name(StepSizeControl control);
+StepSizeControl parse_step_size_control(const std::string& name);
+
 /// "pi2", "pi2_cma", "pi2_kcca", "pi2_cma_kcca".
 std::string algorithm_name(Algorithm algorithm);
 Algorithm parse_algorithm(const std::string& name);
@@ -59,6 +78,19 @@ struct OptimizerConfig {
   double covariance_learning_rate = 0.1;
   /// PI^2-CMA: what Eq. (6) takes the outer products of.
   CovarianceSamples covariance_samples = CovarianceSamples::kExploration;
+  /// Step-size control on top of either algorithm's covariance (none by default).
+  StepSizeControl step_size_control = StepSizeControl::kNone;
+  /// kSuccessRule: the fraction of updates after which J of the mean is below every J before
+  /// it at which s stays put;
+  /// log s changes by +step_size_rate (1 - target) after such an update and by
+  /// -step_size_rate target after one that does not.
+  double step_size_target = 0.2;
+  double step_size_rate = 0.5;
+  /// kAnneal: s is multiplied by this after every update (in (0, 1]).
+  double step_size_decay = 0.995;
+  /// step(): Eq. (3)'s cost-to-go per step (default) or the total cost at every step (as
+  /// tell() of K totals does). The per-step reading converges above the minimum of J.
+  CostToGo cost_to_go = CostToGo::kPerStep;
   /// PI^2-KCCA and PI^2-CMA-KCCA: the outer loop of Section 4.
   OuterLoopSettings kcca;
   std::uint64_t seed = 0;
@@ -74,6 +106,7 @@ struct IterationRecord {
   double decline_rate = std::numeric_limits<double>::quiet_NaN();  ///< T_r
   Eigen::VectorXd correlations;  ///< first canonical correlation per joint d >= 2
   bool kcca_fallback = false;    ///< a KCCA fit failed; independent exploration instead
+  double exploration_scale = 1.0;  ///< s the next iteration explores with (step-size control)
   std::string note;
 };
 
@@ -121,6 +154,9 @@ class Optimizer {
   /// The random part of the samples, drawn from the exploration covariance: equal to noise()
   /// except for joints d >= 2 in the KCCA prediction mode, which explore around a prediction.
   const Eigen::MatrixXd& exploration() const { return exploration_; }
+  /// The step size s (a factor of the variance) the next ask() explores with: the roll-outs are
+  /// drawn from N(0, s Sigma_d). 1 unless step_size_control is on.
+  double exploration_scale() const { return scale_; }
   /// The KCCA outer loop (KCCA variants only).
   const KccaOuterLoop* outer_loop() const { return outer_ ? &*outer_ : nullptr; }
   const RowMatrixXd& costs() const { return costs_; }
@@ -140,10 +176,12 @@ class Optimizer {
     DmpRollout mean_rollout;
     RowMatrixXd mean_costs;
     Eigen::MatrixXd mean_weights;
+    RowMatrixXd totals;  // K x 1: the roll-outs' total costs (cost_to_go kTotal)
   };
 
   void initialise(const Eigen::MatrixXd& initial_weights);
   void sample();
+  void update_step_size(double noise_free_cost);
   double standard_normal();
 
   OptimizerConfig config_;
@@ -162,6 +200,8 @@ class Optimizer {
   RowMatrixXd costs_;
   Eigen::VectorXd normals_;
   bool asked_ = false;
+  double scale_ = 1.0;  // s of the step-size control
+  double best_noise_free_cost_ = std::numeric_limits<double>::quiet_NaN();
   std::vector<IterationRecord> history_;
 };
 

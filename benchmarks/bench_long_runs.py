@@ -1,0 +1,161 @@
+"""Long runs (issue 14, item 1): does exploration shrink as the policy converges, and does the
+noise-free cost stay down?
+
+For each joint-space preset and each variant (an algorithm and its step-size options), runs
+``--seeds`` runs of ``--iterations`` updates through pi2kcca.runs.execute_run (the library's
+seeds: pi2kcca.plan.derive_seed of base seed 0, the task, the algorithm and the repeat, so the
+variants of one algorithm see the same seeds) and prints:
+
+- the median final cost (J of the mean after the last update) and its ratio to the reference
+  minimum;
+- the largest rise of the noise-free cost above its running minimum after iteration 100, in the
+  median run (the median over the runs of each run's largest rise);
+- the time of one step() (best of 3 passes of 200 steps on one optimiser, no Python in the
+  loop), and its ratio to the same algorithm without step-size control.
+
+The reference minimum of each preset is the lowest noise-free cost that ``--reference-seeds``
+separable-CMA-ES runs (pycma through pi2kcca.baselines, popsize 10, sigma0 = sqrt of the
+preset's exploration) of ``--reference-iterations`` iterations reach; it needs pycma
+(pip install 'pi2kcca[baselines]'). ``--reference-cache FILE`` keeps those minima between
+invocations (they take minutes).
+
+    PYTHONPATH=python .venv/bin/python benchmarks/bench_long_runs.py --seeds 10
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from pi2kcca.files import write_json_atomic
+from pi2kcca.plan import RunSpec, _new_optimizer, derive_seed
+from pi2kcca.runs import execute_run
+from pi2kcca.task_files import resolve_task, task_of
+
+PRESETS = ("scara-one-via", "scara-two-via", "sawyer-one-via")
+# label -> (algorithm, options beyond the defaults)
+SUCCESS = {"step_size_control": "success_rule"}
+TOTAL = {"cost_to_go": "total"}
+VARIANTS = {
+    "pi2": ("pi2", {}),
+    "pi2_cma": ("pi2_cma", {}),
+    "pi2+success": ("pi2", SUCCESS),
+    "pi2_cma+success": ("pi2_cma", SUCCESS),
+    "pi2+total": ("pi2", TOTAL),
+    "pi2_cma+total": ("pi2_cma", TOTAL),
+    "pi2+total+success": ("pi2", {**TOTAL, **SUCCESS}),
+    "pi2_cma+total+success": ("pi2_cma", {**TOTAL, **SUCCESS}),
+    "pi2_cma+total,c=0.3": ("pi2_cma", {**TOTAL, "covariance_learning_rate": 0.3}),
+    "pi2+anneal": ("pi2", {"step_size_control": "anneal"}),
+    "pi2_cma+anneal": ("pi2_cma", {"step_size_control": "anneal"}),
+}
+RISE_AFTER = 100  # the goal: after iteration 100, no rise of more than 5% in the median run
+
+
+def spec_of(preset: str, algorithm: str, options: dict, repeat: int, iterations: int) -> RunSpec:
+    source = resolve_task(preset)
+    return RunSpec(task=source, algorithm=algorithm, repeat=repeat,
+                   seed=derive_seed(0, source.name, algorithm, repeat), iterations=iterations,
+                   options=tuple(sorted(options.items())), snapshot_iterations=())
+
+
+def largest_rise(curve: list[float], after: int) -> float:
+    """max over p >= after of J_p / min_{q <= p} J_q - 1: how far the cost came back up."""
+    c = np.asarray(curve, dtype=float)
+    running = np.minimum.accumulate(c)
+    return float(np.max(c[after:] / running[after:] - 1.0)) if len(c) > after else 0.0
+
+
+def step_time(preset: str, algorithm: str, options: dict) -> float:
+    task = task_of(resolve_task(preset))
+    best = float("inf")
+    for _ in range(3):
+        optimizer = _new_optimizer(task, algorithm, 1, dict(options))
+        for _ in range(20):  # the first steps' covariances are not yet those of a long run
+            optimizer.step()
+        start = time.perf_counter()
+        optimizer.run(200)
+        best = min(best, (time.perf_counter() - start) / 200)
+    return best
+
+
+def reference_minimum(preset: str, iterations: int, seeds: int) -> float:
+    from pi2kcca.baselines import execute_baseline_run
+
+    best = float("inf")
+    for r in range(seeds):
+        record = execute_baseline_run(spec_of(preset, "sep_cma_es", {}, r, iterations))
+        best = min(best, min(record["learning_curve"]))
+        print(f"  reference {preset} seed {r}: min {min(record['learning_curve']):.4g}",
+              file=sys.stderr)
+    return best
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--iterations", type=int, default=1000)
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--presets", nargs="+", default=list(PRESETS))
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS),
+                        choices=list(VARIANTS))
+    parser.add_argument("--reference-iterations", type=int, default=3000)
+    parser.add_argument("--reference-seeds", type=int, default=3)
+    parser.add_argument("--reference-cache", type=Path, default=None,
+                        help="JSON file of the reference minima (read if present, else written)")
+    parser.add_argument("--json", type=Path, default=None, help="write the table as JSON too")
+    args = parser.parse_args(argv)
+
+    references: dict[str, float] = {}
+    if args.reference_cache is not None and args.reference_cache.exists():
+        references = json.loads(args.reference_cache.read_text())
+    for preset in args.presets:
+        if preset not in references:
+            references[preset] = reference_minimum(preset, args.reference_iterations,
+                                                   args.reference_seeds)
+            if args.reference_cache is not None:
+                write_json_atomic(args.reference_cache, references, indent=1)
+
+    rows = []
+    base_times: dict[tuple[str, str], float] = {}
+    print(f"{args.iterations} iterations, {args.seeds} seeds; reference = lowest J of "
+          f"{args.reference_seeds} separable-CMA-ES runs of {args.reference_iterations} "
+          f"iterations")
+    print(f"{'preset':<15} {'variant':<22} {'median final':>12} {'x ref':>6} "
+          f"{'rise>100':>9} {'ms/step':>8} {'x base':>6}")
+    for preset in args.presets:
+        ref = references[preset]
+        print(f"{preset:<15} {'reference':<22} {ref:>12.4g}")
+        for label in args.variants:
+            algorithm, options = VARIANTS[label]
+            finals, rises = [], []
+            for r in range(args.seeds):
+                record = execute_run(spec_of(preset, algorithm, options, r, args.iterations))
+                finals.append(record["final_cost"])
+                rises.append(largest_rise(record["learning_curve"], RISE_AFTER))
+            seconds = step_time(preset, algorithm, options)
+            if not options:
+                base_times[(preset, algorithm)] = seconds
+            base = base_times.get((preset, algorithm))
+            median = statistics.median(finals)
+            row = {"preset": preset, "variant": label, "median_final_cost": median,
+                   "ratio_to_reference": median / ref, "median_largest_rise": statistics.median(rises),
+                   "step_ms": seconds * 1e3, "time_ratio": seconds / base if base else None,
+                   "reference": ref, "final_costs": finals}
+            rows.append(row)
+            ratio = f"{row['time_ratio']:.2f}" if base else "-"
+            print(f"{preset:<15} {label:<22} {median:>12.4g} {median / ref:>6.2f} "
+                  f"{100 * row['median_largest_rise']:>8.1f}% {seconds * 1e3:>8.3f} {ratio:>6}",
+                  flush=True)
+    if args.json is not None:
+        write_json_atomic(args.json, {"iterations": args.iterations, "seeds": args.seeds,
+                                      "references": references, "rows": rows}, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
