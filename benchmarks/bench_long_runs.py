@@ -10,8 +10,8 @@ variants of one algorithm see the same seeds) and prints:
   minimum;
 - the largest rise of the noise-free cost above its running minimum after iteration 100, in the
   median run (the median over the runs of each run's largest rise);
-- the time of one step() (best of 3 passes of 200 steps on one optimiser, no Python in the
-  loop), and its ratio to the same algorithm without step-size control.
+- the time per iteration over a whole run in C++ (step_times), and its ratio to the same
+  algorithm without the variant's options.
 
 The reference minimum of each preset is the lowest noise-free cost that ``--reference-seeds``
 separable-CMA-ES runs (pycma through pi2kcca.baselines, popsize 10, sigma0 = sqrt of the
@@ -71,16 +71,20 @@ def largest_rise(curve: list[float], after: int) -> float:
     return float(np.max(c[after:] / running[after:] - 1.0)) if len(c) > after else 0.0
 
 
-def step_time(preset: str, algorithm: str, options: dict) -> float:
+def step_times(preset: str, labels: list[str], iterations: int,
+               rounds: int = 5) -> dict[str, float]:
+    """Seconds per iteration of each variant over a whole run in C++ (optimizer.run), the
+    fastest of `rounds` rounds with the variants interleaved, so that a loaded machine slows
+    them alike (the bounds of PI^2-CMA bind more often late in a run: hence whole runs)."""
     task = task_of(resolve_task(preset))
-    best = float("inf")
-    for _ in range(3):
-        optimizer = _new_optimizer(task, algorithm, 1, dict(options))
-        for _ in range(20):  # the first steps' covariances are not yet those of a long run
-            optimizer.step()
-        start = time.perf_counter()
-        optimizer.run(200)
-        best = min(best, (time.perf_counter() - start) / 200)
+    best = dict.fromkeys(labels, float("inf"))
+    for _ in range(rounds):
+        for label in labels:
+            algorithm, options = VARIANTS[label]
+            optimizer = _new_optimizer(task, algorithm, 1, dict(options))
+            start = time.perf_counter()
+            optimizer.run(iterations)
+            best[label] = min(best[label], (time.perf_counter() - start) / iterations)
     return best
 
 
@@ -121,7 +125,6 @@ def main(argv: list[str] | None = None) -> int:
                 write_json_atomic(args.reference_cache, references, indent=1)
 
     rows = []
-    base_times: dict[tuple[str, str], float] = {}
     print(f"{args.iterations} iterations, {args.seeds} seeds; reference = lowest J of "
           f"{args.reference_seeds} separable-CMA-ES runs of {args.reference_iterations} "
           f"iterations")
@@ -130,6 +133,10 @@ def main(argv: list[str] | None = None) -> int:
     for preset in args.presets:
         ref = references[preset]
         print(f"{preset:<15} {'reference':<22} {ref:>12.4g}")
+        # Each variant's time relative to its algorithm without options (timed too: the labels
+        # "pi2" and "pi2_cma" are the algorithms alone).
+        bases = {VARIANTS[label][0] for label in args.variants}
+        times = step_times(preset, sorted(set(args.variants) | set(bases)), args.iterations)
         for label in args.variants:
             algorithm, options = VARIANTS[label]
             finals, rises = [], []
@@ -137,17 +144,15 @@ def main(argv: list[str] | None = None) -> int:
                 record = execute_run(spec_of(preset, algorithm, options, r, args.iterations))
                 finals.append(record["final_cost"])
                 rises.append(largest_rise(record["learning_curve"], RISE_AFTER))
-            seconds = step_time(preset, algorithm, options)
-            if not options:
-                base_times[(preset, algorithm)] = seconds
-            base = base_times.get((preset, algorithm))
+            seconds = times[label]
+            base = times[algorithm]
             median = statistics.median(finals)
             row = {"preset": preset, "variant": label, "median_final_cost": median,
                    "ratio_to_reference": median / ref, "median_largest_rise": statistics.median(rises),
-                   "step_ms": seconds * 1e3, "time_ratio": seconds / base if base else None,
+                   "step_ms": seconds * 1e3, "time_ratio": seconds / base,
                    "reference": ref, "final_costs": finals}
             rows.append(row)
-            ratio = f"{row['time_ratio']:.2f}" if base else "-"
+            ratio = f"{row['time_ratio']:.2f}"
             print(f"{preset:<15} {label:<22} {median:>12.4g} {median / ref:>6.2f} "
                   f"{100 * row['median_largest_rise']:>8.1f}% {seconds * 1e3:>8.3f} {ratio:>6}",
                   flush=True)
