@@ -714,11 +714,14 @@ TEST(StepSize, SuccessRuleShrinksExplorationOnAQuadraticBowl) {
 
 TEST(StepSize, DeterministicAndAllocationFree) {
   const Problem p = scara_like();
-  for (auto control : {pi2kcca::StepSizeControl::kSuccessRule, pi2kcca::StepSizeControl::kAnneal}) {
+  for (auto control : {pi2kcca::StepSizeControl::kSuccessRule, pi2kcca::StepSizeControl::kAnneal,
+                       pi2kcca::StepSizeControl::kNone}) {
     auto run = [&](std::uint64_t seed) {
       OptimizerConfig c;
       c.exploration = 300.0;
       c.step_size_control = control;
+      // The total cost-to-go too (with kNone alone, that is the option's own check).
+      if (control != pi2kcca::StepSizeControl::kAnneal) c.cost_to_go = pi2kcca::CostToGo::kTotal;
       c.seed = seed;
       c.covariance_floor = 1e-12;  // bounds that do not bind: see StepAllocatesNothing
       c.covariance_ceiling = 1e12;
