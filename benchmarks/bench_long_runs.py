@@ -51,6 +51,9 @@ VARIANTS = {
     "pi2+total+success": ("pi2", {**TOTAL, **SUCCESS}),
     "pi2_cma+total+success": ("pi2_cma", {**TOTAL, **SUCCESS}),
     "pi2_cma+total,c=0.3": ("pi2_cma", {**TOTAL, "covariance_learning_rate": 0.3}),
+    "pi2_cma+total,c=0.03": ("pi2_cma", {**TOTAL, "covariance_learning_rate": 0.03}),
+    "pi2_cma+total+success,c=0.03": ("pi2_cma", {**TOTAL, **SUCCESS,
+                                                  "covariance_learning_rate": 0.03}),
     "pi2+anneal": ("pi2", {"step_size_control": "anneal"}),
     "pi2_cma+anneal": ("pi2_cma", {"step_size_control": "anneal"}),
 }
