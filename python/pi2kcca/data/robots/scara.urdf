@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  The SCARA arm of the paper's Sections 5.1 and 5.2, written for pi2kcca (kinematics only).
+  The SCARA arm of the paper's Sections 5.1 and 5.2, written for pi2kcca.
 
   Geometry. The paper gives three revolute joints q1, q2, q3 and one prismatic joint q4, and two
   start/end pairs: q = (0, 0, 0) -> (20, 0, 0) cm and q = (0.7068, 1.1796, 0) -> (4.5, 16, 0) cm.
@@ -18,21 +18,58 @@
   - q4: +-0.10 m, a 0.20 m quill stroke with the paper's working height in its middle.
   - Velocity limits: 3 rad/s for q1 and q2, 6 rad/s for q3, 0.5 m/s for q4: our choice, well
     above what the paper's 0.7 to 1.2 rad movements over several seconds need.
-  - effort is required by the URDF format but unused by pi2kcca (kinematics only): set to 0.
+
+  Dynamics (for the MuJoCo simulation, docs/simulation.md). The paper gives none and no SCARA of
+  this size has published values: these are our own choice, a small desktop SCARA with
+  aluminium links, motor and gearbox inertia ignored, no joint damping or friction.
+  - link1: 0.5 kg, a 0.10 x 0.03 x 0.03 m bar, centre of mass at its middle (0.05, 0, 0).
+  - link2: 0.4 kg, the same bar.
+  - link3 (the wrist and the quill's housing): 0.2 kg, a cylinder of radius 0.02 m, 0.05 m long,
+    on the tool axis.
+  - tool (the quill and a light tool): 0.1 kg, a rod of radius 0.01 m, 0.15 m long, on the axis.
+  Each inertia is that solid's about its centre of mass (box: m (b^2 + c^2) / 12; cylinder:
+  m r^2 / 2 about its axis, m (3 r^2 + h^2) / 12 across it). Gravity acts along -z, the joint
+  axes: it loads only q4.
+  - Effort limits (our choice, a small stepper or servo with a gearbox per joint): q1 2.0 N m,
+    q2 1.0 N m, q3 0.2 N m, q4 10 N (the tool weighs 0.98 N).
 -->
 <robot name="scara">
   <link name="base_link"/>
-  <link name="link1"/>
-  <link name="link2"/>
-  <link name="link3"/>
-  <link name="tool"/>
+  <link name="link1">
+    <inertial>
+      <origin xyz="0.05 0 0" rpy="0 0 0"/>
+      <mass value="0.5"/>
+      <inertia ixx="7.5e-05" ixy="0" ixz="0" iyy="0.00045417" iyz="0" izz="0.00045417"/>
+    </inertial>
+  </link>
+  <link name="link2">
+    <inertial>
+      <origin xyz="0.05 0 0" rpy="0 0 0"/>
+      <mass value="0.4"/>
+      <inertia ixx="6.0e-05" ixy="0" ixz="0" iyy="0.00036333" iyz="0" izz="0.00036333"/>
+    </inertial>
+  </link>
+  <link name="link3">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="0.2"/>
+      <inertia ixx="6.1667e-05" ixy="0" ixz="0" iyy="6.1667e-05" iyz="0" izz="4.0e-05"/>
+    </inertial>
+  </link>
+  <link name="tool">
+    <inertial>
+      <origin xyz="0 0 0" rpy="0 0 0"/>
+      <mass value="0.1"/>
+      <inertia ixx="0.00019" ixy="0" ixz="0" iyy="0.00019" iyz="0" izz="5.0e-06"/>
+    </inertial>
+  </link>
 
   <joint name="q1" type="revolute">
     <parent link="base_link"/>
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.5" upper="2.5" velocity="3.0" effort="0"/>
+    <limit lower="-2.5" upper="2.5" velocity="3.0" effort="2.0"/>
   </joint>
 
   <!-- l1 = 0.10 m from the shoulder axis to the elbow axis. -->
@@ -41,7 +78,7 @@
     <child link="link2"/>
     <origin xyz="0.10 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-2.5" upper="2.5" velocity="3.0" effort="0"/>
+    <limit lower="-2.5" upper="2.5" velocity="3.0" effort="1.0"/>
   </joint>
 
   <!-- l2 = 0.10 m from the elbow axis to the wrist (tool) axis. -->
@@ -50,7 +87,7 @@
     <child link="link3"/>
     <origin xyz="0.10 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-3.14159265359" upper="3.14159265359" velocity="6.0" effort="0"/>
+    <limit lower="-3.14159265359" upper="3.14159265359" velocity="6.0" effort="0.2"/>
   </joint>
 
   <joint name="q4" type="prismatic">
@@ -58,6 +95,6 @@
     <child link="tool"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-0.10" upper="0.10" velocity="0.5" effort="0"/>
+    <limit lower="-0.10" upper="0.10" velocity="0.5" effort="10.0"/>
   </joint>
 </robot>
