@@ -45,6 +45,10 @@ from pi2kcca._core import (
     preset_toml,
     task_names,
 )
+
+# The MuJoCo simulation (docs/simulation.md): importing it does not import MuJoCo, which is the
+# optional extra pi2kcca[simulation]; its functions say so when it is missing.
+from pi2kcca.simulation import SimulationReport, Simulator, simulate
 from pi2kcca.bags import load_demonstration_bag
 
 __all__ = [
@@ -89,4 +93,7 @@ __all__ = [
     "load_task",
     "preset_toml",
     "task_names",
+    "SimulationReport",
+    "Simulator",
+    "simulate",
 ]

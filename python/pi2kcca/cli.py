@@ -532,6 +532,8 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
     from pi2kcca.runs import large_task_note
     from pi2kcca.task_files import task_of
 
+    if getattr(args, "simulate", False):
+        _simulator_module()  # before the runs: say now if MuJoCo is missing
     workers = args.workers or os.cpu_count() or 1
     command = "pi2kcca " + " ".join(shlex.quote(a) for a in argv)
     executor = _executor(args, len(plan.runs()))
@@ -590,6 +592,9 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
     results["execution"] = {"executor": executor.name, "workers": workers,
                             "resumed": bool(args.resume),
                             "runs_wall_time_s": runs_time, "command": command}
+    if getattr(args, "simulate", False):
+        out.note("simulating the learned movements in MuJoCo")
+        results["simulation"] = report.simulate_learned(results)
     # report.md and results.json record the time until they are written, figures included.
     report.write_all(results, output, command, workers, started=started)
     wall = results["execution"]["wall_time_s"]
@@ -747,6 +752,8 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     iterations = _budgeted_iterations(args.iterations or (None if args.max_rollouts
                                                          else task.iterations),
                                       args.max_rollouts, rollouts_per_iteration(options))
+    if args.evaluator == "mujoco":
+        return _run_in_simulator(args, argv, out, source, task, options, iterations)
     differences = preset_differences(source)
     # An edited copy of a preset that kept its name gets a folder of its own, not the preset's.
     folder_name = source.name + ("-edited" if differences else "")
@@ -891,6 +898,91 @@ def _animate(args: argparse.Namespace, argv: list[str]) -> int:
                         view=args.view)
     print(f"wrote {drawn.path}: {drawn.frames} frames at {drawn.fps:g} fps, {drawn.width} x "
           f"{drawn.height} pixels, {'from above' if drawn.view == 'top' else 'in 3-D'}")
+    return 0
+
+
+# --- simulate (MuJoCo, docs/simulation.md) ---------------------------------------------------
+
+
+def _simulator_module():
+    try:
+        from pi2kcca import simulation
+        simulation._mujoco()
+    except ImportError as error:
+        raise UserError(str(error)) from None
+    return simulation
+
+
+def _run_in_simulator(args, argv, out, source, task, options, iterations) -> int:
+    """`run --evaluator mujoco`: every roll-out's cost from its simulated, tracked motion."""
+    from pi2kcca import report
+    from pi2kcca.files import write_json_atomic
+    from pi2kcca.output import check_output_dir
+
+    simulation = _simulator_module()
+    output = Path(args.output or f"results/run-{source.name}-{args.algorithm}-mujoco")
+    check_output_dir(output)
+    out.text(f"pi2kcca run: {source.name} with {args.algorithm}, {iterations} iterations, seed "
+             f"{args.seed}, each roll-out simulated in MuJoCo")
+    started = time.perf_counter()
+    result = simulation.learn(task, args.algorithm, iterations, args.seed,
+                              on_iteration=lambda p, j: out.text(f"  iteration {p:>4}  "
+                                                                 f"J (simulated) = {j:.6e}"),
+                              **options)
+    wall = time.perf_counter() - started
+    weights = result["final_weights"]
+    movement = task.dmp.rollout(task.grid, weights)
+    simulated = simulation.simulate(task, movement)
+    record = {"format": "pi2kcca.simulated_run", "format_version": 1, "task": source.name,
+              "algorithm": args.algorithm, "seed": args.seed, "iterations": iterations,
+              "evaluator": "mujoco", "wall_time_s": wall,
+              "learning_curve": result["learning_curve"],
+              "final_cost": result["learning_curve"][-1],
+              "final_weights": weights.tolist(), "simulation": simulated.to_dict(),
+              "evaluation": task.evaluate(movement).to_dict(),
+              "command": "pi2kcca " + " ".join(shlex.quote(a) for a in argv)}
+    write_json_atomic(output / "run.json", record)
+    report.export_policy(task, weights, output,
+                         {"task": source.name, "algorithm": args.algorithm, "seed": args.seed,
+                          "iterations": iterations, "final_cost": record["final_cost"],
+                          "evaluator": "mujoco"})
+    out.text(simulated.summary())
+    out.text(f"learned in {wall:.1f} s; wrote run.json, dmp.json, trajectory.csv, "
+             f"trajectory.json to {output}/")
+    return 0
+
+
+def _simulate(args: argparse.Namespace, argv: list[str]) -> int:
+    """`simulate RUN_DIR`: the learned movement of a run, tracked in MuJoCo."""
+    import json
+
+    from pi2kcca.files import write_json_atomic
+    from pi2kcca.task_files import resolve_task, task_of
+
+    simulation = _simulator_module()
+    folder = Path(args.directory)
+    for name in ("run.json", "dmp.json"):
+        if not (folder / name).is_file():
+            raise UserError(f"{folder} is not a run folder: it has no {name} (write one with "
+                            "`pi2kcca run TASK --output DIR`)")
+    try:
+        task_name = json.loads((folder / "run.json").read_text())["task"]
+    except (ValueError, KeyError, TypeError) as error:
+        raise UserError(f"{folder / 'run.json'} is not a run record: {error}") from None
+    task = task_of(resolve_task(task_name))
+    dmp = pi2kcca.Dmp.load(str(folder / "dmp.json"))
+    if (dmp.n_dofs, dmp.n_basis) != (task.dmp.n_dofs, task.dmp.n_basis):
+        raise UserError(f"{folder / 'dmp.json'} has {dmp.n_dofs} joints and {dmp.n_basis} "
+                        f"basis functions; task {task_name} has {task.dmp.n_dofs} and "
+                        f"{task.dmp.n_basis}")
+    controller = simulation.Controller(frequency_hz=args.frequency, saturate=args.saturate)
+    result = simulation.simulate(task, task.dmp.rollout(task.grid, dmp.weights), controller)
+    write_json_atomic(folder / "simulation.json", result.to_dict())
+    if args.json:
+        print(json.dumps(result.to_dict()))
+    else:
+        print(result.summary())
+        print(f"wrote {folder / 'simulation.json'}")
     return 0
 
 
@@ -1053,6 +1145,10 @@ def build_parser() -> argparse.ArgumentParser:
                            help=f"worker processes (default: all cores, {os.cpu_count()})")
     reproduce.add_argument("--output", "-o", type=_folder, default="results", metavar="DIR",
                            help="output folder (default: ./results)")
+    reproduce.add_argument("--simulate", action="store_true",
+                           help="also execute each best learned movement in MuJoCo and add "
+                           "its via errors, torques and limit violations to report.md "
+                           "(docs/simulation.md; needs pi2kcca[simulation])")
     reproduce.add_argument("--resume", action="store_true",
                            help="keep the runs already stored in OUTPUT/runs/ and do the rest")
     reproduce.add_argument("--figure-iteration", nargs="+", metavar="N|TASK=N",
@@ -1108,6 +1204,9 @@ def build_parser() -> argparse.ArgumentParser:
                      help="stop after the first iteration whose noise-free mean meets the "
                           "task's tolerances (mm, `pi2kcca tasks show TASK`)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    run.add_argument("--evaluator", choices=["builtin", "mujoco"], default="builtin",
+                     help="builtin: the cost of each DMP roll-out (default); mujoco: of its "
+                     "motion simulated and tracked in MuJoCo (docs/simulation.md)")
     _add_output_mode(run)
     run.add_argument("--animate", action="store_true", help="also draw the arm following the "
                      "learned movement, animation.gif (MP4 and options: pi2kcca animate)")
@@ -1134,6 +1233,22 @@ def build_parser() -> argparse.ArgumentParser:
                          help="from above, in 3-D, or auto: from above when every link stays "
                          "in one horizontal plane (default)")
     animate.set_defaults(handler=_animate)
+
+    simulate = commands.add_parser(
+        "simulate", help="a run's learned movement executed in MuJoCo: via and end errors, "
+        "torques, velocity limits",
+        description="Tracks the learned movement of RUN_DIR (from `pi2kcca run`) on the "
+        "robot's rigid-body dynamics in MuJoCo with a computed-torque controller at 1 kHz, "
+        "prints the tool's error at each via point and at the end, the peak torque per joint "
+        "against its effort limit and the limit violations, and writes RUN_DIR/simulation.json "
+        "(docs/simulation.md). Needs pip install 'pi2kcca[simulation]'.")
+    simulate.add_argument("directory", metavar="RUN_DIR", help="a folder written by run")
+    simulate.add_argument("--frequency", type=float, default=10.0, metavar="HZ",
+                          help="the PD loop's natural frequency (default: 10)")
+    simulate.add_argument("--saturate", action="store_true",
+                          help="clamp each joint's torque to its effort limit")
+    simulate.add_argument("--json", action="store_true", help="print the report as JSON")
+    simulate.set_defaults(handler=_simulate)
 
     tasks = commands.add_parser("tasks", help="the preset tasks; `tasks show NAME` prints one",
                                 description="Lists the preset tasks with a one-line "

@@ -520,6 +520,7 @@ def report_markdown(results: dict[str, Any], command: str | None = None) -> str:
     for name in plan["tasks"]:
         lines += task_section(results, name)
     lines += decline_table(results)
+    lines += simulation_section(results)
     lines += ["## Files", "",
               "- `results.json`: every run (learning curve, final cost, decline rate, via and end "
               "errors, optimiser history, options, seed), the tasks, the summaries, versions;",
@@ -531,6 +532,53 @@ def report_markdown(results: dict[str, Any], command: str | None = None) -> str:
               "movement (`trajectory.csv`, `trajectory.json`: joint names, time stamps, "
               "positions, velocities, accelerations).", ""]
     return "\n".join(lines)
+
+
+# --- the simulation (reproduce --simulate, docs/simulation.md) ------------------------------
+
+
+def simulate_learned(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The best repeat's learned movement per task and algorithm, tracked in MuJoCo: the
+    SimulationReport.to_dict() of each, by task and algorithm (results["simulation"])."""
+    from pi2kcca import simulation
+
+    out: dict[str, dict[str, Any]] = {}
+    for name in results["plan"]["tasks"]:
+        task = task_of_results(results, name)
+        simulator = simulation.Simulator(task, threads=1)
+        for a in results["plan"]["algorithms"]:
+            run = best_run(results, name, a)
+            movement = policy_trajectory(task, run["final_weights"])
+            out.setdefault(name, {})[a] = simulator.simulate(movement).to_dict()
+    return out
+
+
+def simulation_section(results: dict[str, Any]) -> list[str]:
+    """report.md's table of the simulated learned movements, if reproduce --simulate ran."""
+    simulated = results.get("simulation")
+    if not simulated:
+        return []
+    intro = ("The best repeat's learned movement per task and algorithm, tracked by the "
+             "computed-torque controller at 1 kHz on the robot's rigid-body dynamics "
+             "(docs/simulation.md): the tool's error at each via point and at the end (mm), "
+             "the largest torque per joint as a share of its effort limit, and the limits "
+             "broken.")
+    header = ("| task | algorithm | via errors (mm) | end error (mm) | peak torque / limit | "
+              "violations |")
+    lines = ["## Simulated execution (MuJoCo)", "", intro, "", header, "|---|---|---|---|---|---|"]
+    for name, per_algorithm in simulated.items():
+        for a, r in per_algorithm.items():
+            via = ", ".join(f"{e:.3f}" for e in r["via_errors_mm"]) or "-"
+            torque = ", ".join(f"{j['joint']} {100 * j['fraction_of_limit']:.0f}%"
+                               if j["fraction_of_limit"] is not None else f"{j['joint']} -"
+                               for j in r["joints"])
+            broken = [v["description"] for key in ("torque_violations",
+                                                   "velocity_limit_violations",
+                                                   "joint_limit_violations") for v in r[key]]
+            lines.append(f"| {name} | {ALGORITHM_LABELS.get(a, a)} | {via} | "
+                         f"{r['end_error_mm']:.3f} | {torque} | "
+                         f"{'; '.join(broken) or 'none'} |")
+    return lines + [""]
 
 
 def write_report(results: dict[str, Any], output: str | os.PathLike,
