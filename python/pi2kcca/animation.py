@@ -9,9 +9,9 @@ the time. A planar task such as the SCARA's is drawn from above, any other in 3-
 ``learned/TASK/ALGORITHM/`` folder of ``pi2kcca reproduce`` (``pi2kcca animate``).
 
 A frame is not a new figure: the still parts (axes, ghost path, labels) are drawn once, and
-each frame restores that image and draws the moving artists over it (blitting): 28 ms of CPU
+each frame restores that image and draws the moving artists over it (blitting): 24 ms of CPU
 a frame of the Sawyer in 3-D, where matplotlib's FuncAnimation, which draws the whole figure,
-takes 199 ms (benchmarks/bench_animation.py, docs/animation.md). The frames are taken every
+takes 189 ms (benchmarks/bench_animation.py, docs/animation.md). The frames are taken every
 1/fps seconds of the movement (and at its end), so the file plays in real time: 20 fps of a
 3 s movement is 61 frames. Every frame of a GIF uses one palette, computed once (``_Palette``).
 """
