@@ -432,3 +432,18 @@ def pi2kcca_label(run):
     from pi2kcca.paper import ALGORITHM_LABELS
 
     return ALGORITHM_LABELS[run["algorithm"]]
+
+
+def test_a_task_without_via_points_has_no_cross(tmp_path):
+    # The control of the via tests above: without via points, no pixel of the plot has the
+    # crosses' colour (the legend's cross, right of x = 480, aside).
+    text = pi2kcca.preset_toml("scara-one-via")
+    via = "[[via]]\ntime = 1.8\nposition_cm = [18.2, 8.1, 0.0]\n"
+    assert via in text
+    task = pi2kcca.Task.from_toml(text.replace(via, ""))
+    assert len(task.via_points) == 0
+    drawn = animation.animate(task, task.dmp.rollout(task.grid), tmp_path / "a.gif", fps=5)
+    frames, _ = gif_frames(drawn.path)
+    assert drawn.via_pixels == () and len(frames) == 26
+    assert all(len(pixels_of(f, animation.VIA_COLOUR, left_of=480)) == 0 for f in frames)
+    assert len(pixels_of(frames[0], animation.VIA_COLOUR)) > 20  # the legend's
