@@ -1,6 +1,9 @@
 """The MuJoCo simulation (pi2kcca.simulation): real MuJoCo, no mocks (docs/simulation.md)."""
 
 import json
+import os
+import subprocess
+import sys
 
 import mujoco  # the [simulation] extra: CI installs it
 import numpy as np
@@ -188,3 +191,24 @@ def test_reproduce_simulate_adds_the_simulated_figures_to_the_report(tmp_path):
     report = (out / "report.md").read_text()
     assert "## Simulated execution (MuJoCo)" in report
     assert f"{simulated['end_error_mm']:.3f}" in report
+
+
+def test_without_mujoco_simulate_says_what_to_install(tmp_path):
+    # A Python in which `import mujoco` fails, as where the extra is not installed.
+    code = ("import sys; sys.modules['mujoco'] = None\n"
+            "from pi2kcca import cli\n"
+            f"sys.exit(cli.main(['simulate', {str(tmp_path)!r}]))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**os.environ}, timeout=120)
+    assert done.returncode == 2
+    assert "pip install 'pi2kcca[simulation]'" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_cli_simulate_refuses_a_bad_frequency(tmp_path, capsys):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "run.json").write_text(json.dumps({"task": "scara-two-via"}))
+    pi2kcca.load_task("scara-two-via").dmp.save(str(out / "dmp.json"))
+    assert cli.main(["simulate", str(out), "--frequency", "nan"]) == 2
+    assert "frequency_hz must be a finite number > 0, got nan" in capsys.readouterr().err
