@@ -199,7 +199,7 @@ def test_without_mujoco_simulate_says_what_to_install(tmp_path):
             "from pi2kcca import cli\n"
             f"sys.exit(cli.main(['simulate', {str(tmp_path)!r}]))\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          env={**os.environ}, timeout=120)
+                          env={**os.environ}, timeout=120, check=False)
     assert done.returncode == 2
     assert "pip install 'pi2kcca[simulation]'" in done.stderr
     assert "Traceback" not in done.stderr
