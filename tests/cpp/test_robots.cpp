@@ -242,13 +242,13 @@ TEST_F(Scara, InverseKinematicsRespectsJointLimits) {
   // The same arm with an elbow that only bends one way (q2 in [0.05, 2.5]): the reference asks
   // for the q2 < 0 branch, the limits allow only q2 > 0.
   std::string urdf = pi2kcca::builtin_robot_urdf("scara");
-  const std::string q2_limit = R"(<limit lower="-2.5" upper="2.5" velocity="3.0" effort="0"/>
+  const std::string q2_limit = R"(<limit lower="-2.5" upper="2.5" velocity="3.0" effort="1.0"/>
   </joint>
 
   <!-- l2)";
   const size_t at = urdf.find(q2_limit);
   ASSERT_NE(at, std::string::npos);
-  urdf.replace(at, q2_limit.size(), R"(<limit lower="0.05" upper="2.5" velocity="3.0" effort="0"/>
+  urdf.replace(at, q2_limit.size(), R"(<limit lower="0.05" upper="2.5" velocity="3.0" effort="1.0"/>
   </joint>
 
   <!-- l2)");
