@@ -212,3 +212,20 @@ def test_cli_simulate_refuses_a_bad_frequency(tmp_path, capsys):
     pi2kcca.load_task("scara-two-via").dmp.save(str(out / "dmp.json"))
     assert cli.main(["simulate", str(out), "--frequency", "nan"]) == 2
     assert "frequency_hz must be a finite number > 0, got nan" in capsys.readouterr().err
+
+
+def test_a_task_file_with_its_own_urdf_is_simulated_from_that_file(tmp_path):
+    # The robot of a task file may be a URDF beside it: the simulation reads that file.
+    (tmp_path / "robots").mkdir()
+    heavy = pi2kcca.builtin_robot_urdf("scara").replace('<mass value="0.5"/>',
+                                                        '<mass value="5.0"/>')
+    (tmp_path / "robots" / "arm.urdf").write_text(heavy)
+    text = pi2kcca.preset_toml("scara-two-via").replace('builtin = "scara"',
+                                                       'urdf = "robots/arm.urdf"')
+    (tmp_path / "arm.toml").write_text(text)
+    task = pi2kcca.load_task(str(tmp_path / "arm.toml"))
+    sim = Simulator(task)
+    assert sim.model.body("link1").mass[0] == pytest.approx(5.0)
+    movement = task.dmp.rollout(task.grid)
+    heavier = sim.simulate(movement).peak_torques[0]
+    assert heavier > 1.2 * simulate(pi2kcca.load_task("scara-two-via"), movement).peak_torques[0]
