@@ -13,3 +13,9 @@ command -v taskset >/dev/null && pin=(taskset -c 0)
 .venv/bin/python benchmarks/bench_reproduce.py
 # The Ray executor's scheduling overhead per run against local processes (all cores).
 .venv/bin/python benchmarks/bench_executors.py
+# Issue 15: `pi2kcca animate` of an 80-iteration Sawyer run (goal <= 10 s), and the simulated
+# execution and simulator-in-the-loop learning (goals: via error <= 1 mm, 80 iterations <= 60 s).
+.venv/bin/python benchmarks/bench_animation.py
+.venv/bin/python benchmarks/bench_simulation.py
+# Not here, because it takes about an hour: the 1,000-iteration protocol of issue 14
+# (docs/algorithms.md, "Long runs"):  .venv/bin/python benchmarks/bench_long_runs.py --seeds 20
