@@ -10,7 +10,6 @@ import os
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import numpy as np
 import pi2kcca
@@ -18,7 +17,6 @@ import PIL.Image
 import pytest
 from pi2kcca import animation, cli, plotting
 
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def rgb(colour):
@@ -205,7 +203,8 @@ def test_mp4_without_ffmpeg_says_what_to_install_and_gif_still_works(tmp_path):
     """)
     empty = tmp_path / "bin"
     empty.mkdir()
-    env = {**os.environ, "PATH": str(empty), "PYTHONPATH": str(ROOT / "python")}
+    # This interpreter's environment (the same pi2kcca: in CI the installed one) without a PATH.
+    env = {**os.environ, "PATH": str(empty)}
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          env=env, timeout=120, check=False)
     assert out.returncode == 2, out.stderr

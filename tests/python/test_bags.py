@@ -25,7 +25,6 @@ from rosbags.typesys import Stores, get_typestore
 import pi2kcca
 from pi2kcca import cli
 
-ROOT = Path(__file__).resolve().parents[2]
 KINDS = ["ros1", "ros2-sqlite3", "ros2-mcap"]
 JOINT_STATE = "sensor_msgs/msg/JointState"
 TYPESTORES = {"ros1": get_typestore(Stores.ROS1_NOETIC), "ros2": get_typestore(Stores.ROS2_HUMBLE)}
@@ -450,12 +449,13 @@ def test_bag_flags_without_bag_are_refused(capsys, flag):
 
 
 def test_fit_bag_without_rosbags_says_what_to_install(bags):
-    # A fresh interpreter in which `import rosbags` fails, as where it is not installed.
+    # A fresh interpreter in which `import rosbags` fails, as where it is not installed. It
+    # inherits this one's environment, so that it imports the same pi2kcca (in CI the
+    # installed one: the source tree has no compiled module there).
     code = ("import sys; sys.modules['rosbags'] = None\n"
             "from pi2kcca.cli import main\n"
             f"sys.exit(main(['fit', '--bag', {str(bags['ros1'])!r}, '--joints', 'q1']))\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          env={"PYTHONPATH": str(ROOT / "python"), "PATH": "/usr/bin:/bin"},
                           timeout=120)
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr == ("pi2kcca: error: --bag: reading ROS bags needs the rosbags package: "
@@ -465,6 +465,5 @@ def test_fit_bag_without_rosbags_says_what_to_install(bags):
             "print(pi2kcca.fit_dmp(pi2kcca.minimum_jerk([0], [1], pi2kcca.TimeGrid(1, 0.01)))"
             ".n_basis)\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          env={"PYTHONPATH": str(ROOT / "python"), "PATH": "/usr/bin:/bin"},
                           timeout=120)
     assert (done.returncode, done.stdout) == (0, "10\n"), done.stderr
