@@ -919,6 +919,14 @@ def _run_in_simulator(args, argv, out, source, task, options, iterations) -> int
     from pi2kcca.files import write_json_atomic
     from pi2kcca.output import check_output_dir
 
+    # What the built-in evaluator's run does and this one does not yet: refused, not ignored.
+    unsupported = [flag for flag, given in (("--until-success", args.until_success),
+                                            ("--animate", args.animate),
+                                            ("--jsonl", args.jsonl)) if given]
+    if unsupported:
+        raise UserError(f"{', '.join(unsupported)} cannot be used with --evaluator mujoco yet "
+                        "(run without it, then `pi2kcca simulate` or `pi2kcca animate` the "
+                        "run folder)")
     simulation = _simulator_module()
     output = Path(args.output or f"results/run-{source.name}-{args.algorithm}-mujoco")
     check_output_dir(output)
@@ -948,7 +956,8 @@ def _run_in_simulator(args, argv, out, source, task, options, iterations) -> int
                           "evaluator": "mujoco"})
     out.text(simulated.summary())
     out.text(f"learned in {wall:.1f} s; wrote run.json, dmp.json, trajectory.csv, "
-             f"trajectory.json to {output}/")
+             f"trajectory.json to {output}/ (no figures with --evaluator mujoco: "
+             f"`pi2kcca animate {output}` draws the movement)")
     return 0
 
 

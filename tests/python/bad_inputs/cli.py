@@ -112,6 +112,11 @@ def cli_run_cases(corpus: Corpus) -> None:
                text="pi2kcca run scara-one-via --max-rollouts 10000020")
     for name, args, words in [
         ("until-success-with-a-value", ["--until-success=yes"], ("--until-success",)),
+        ("until-success-in-the-simulator", ["--evaluator", "mujoco", "--until-success"],
+         ("--until-success", "--evaluator mujoco")),
+        ("animate-in-the-simulator", ["--evaluator", "mujoco", "--animate"],
+         ("--animate", "--evaluator mujoco")),
+        ("unknown-evaluator", ["--evaluator", "gazebo"], ("--evaluator", "gazebo")),
         ("time-varying-noise-with-kcca", ["--time-varying-noise"], ("time_varying_noise",)),
         ("quiet-and-jsonl", ["--jsonl"], ("--jsonl", "--quiet")),
         ("unknown-flag", ["--colour", "red"], ("--colour",)),
