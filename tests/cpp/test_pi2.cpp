@@ -427,6 +427,15 @@ TEST(Pi2, SameSeedSameHistoryOtherSeedOtherHistory) {
 // Release this test runs the code but cannot see an allocation. PI^2-CMA allocates when an
 // eigenvalue bound binds (Eigen's SelfAdjointEigenSolver takes a workspace of its own), so its
 // bounds are set here where they do not bind.
+// One step (which may allocate: the workspaces fill), then three that must not. Eigen's guard
+// fails only in builds with assertions (the sanitizer build), where it has teeth.
+static void step_without_allocating(Optimizer& o) {
+  o.step();
+  Eigen::internal::set_is_malloc_allowed(false);
+  for (int i = 0; i < 3; ++i) o.step();
+  Eigen::internal::set_is_malloc_allowed(true);
+}
+
 TEST(Pi2, StepAllocatesNothing) {
   const Problem p = scara_like();
   for (Algorithm a : {Algorithm::kPi2, Algorithm::kPi2Cma}) {
@@ -436,10 +445,7 @@ TEST(Pi2, StepAllocatesNothing) {
     c.covariance_floor = 1e-12;
     c.covariance_ceiling = 1e12;
     Optimizer o(p.dmp, p.cost, c);
-    o.step();
-    Eigen::internal::set_is_malloc_allowed(false);
-    for (int i = 0; i < 3; ++i) o.step();
-    Eigen::internal::set_is_malloc_allowed(true);
+    step_without_allocating(o);
   }
 }
 
@@ -726,10 +732,7 @@ TEST(StepSize, DeterministicAndAllocationFree) {
       c.covariance_floor = 1e-12;  // bounds that do not bind: see StepAllocatesNothing
       c.covariance_ceiling = 1e12;
       Optimizer o(p.dmp, p.cost, c);
-      o.step();
-      Eigen::internal::set_is_malloc_allowed(false);
-      for (int i = 0; i < 3; ++i) o.step();
-      Eigen::internal::set_is_malloc_allowed(true);
+      step_without_allocating(o);
       for (int i = 0; i < 20; ++i) o.step();
       std::vector<double> h;
       for (const auto& r : o.history()) h.push_back(r.noise_free_cost + r.exploration_scale);
