@@ -4,6 +4,8 @@ The tiny case is checked against an independent numpy evaluation of the equation
 here from the paper.
 """
 
+import ctypes
+
 import numpy as np
 import pytest
 
@@ -256,6 +258,18 @@ PINNED = {
 }
 
 
+def _sanitized() -> bool:
+    """Whether this process runs under AddressSanitizer (scripts/sanitize.sh preloads its
+    runtime): a Debug build at -O1, whose floating-point results differ in their last bits
+    from the Release build the pins come from (bit-identity holds for one build,
+    docs/hardening.md, "Determinism")."""
+    try:
+        ctypes.CDLL(None).__asan_init  # noqa: B018 (the lookup is the test)
+    except AttributeError:
+        return False
+    return True
+
+
 @pytest.mark.parametrize("preset, algorithm", sorted(PINNED))
 @pytest.mark.parametrize("explicit", [False, True])
 def test_without_step_size_control_the_results_are_todays_bit_for_bit(preset, algorithm,
@@ -263,14 +277,22 @@ def test_without_step_size_control_the_results_are_todays_bit_for_bit(preset, al
     from pi2kcca.plan import _new_optimizer
     from pi2kcca.task_files import resolve_task, task_of
 
-    options = {"step_size_control": "none"} if explicit else {}
-    opt = _new_optimizer(task_of(resolve_task(preset)), algorithm, 5, options)
-    opt.run(40)
-    got = (float(opt.evaluate_mean()).hex(), float(opt.covariances.sum()).hex(),
-           float(opt.mean.sum()).hex())
-    assert got == PINNED[(preset, algorithm)]
-    assert opt.exploration_scale == 1.0
-    assert "exploration_scale" not in opt.history
+    def run(options):
+        opt = _new_optimizer(task_of(resolve_task(preset)), algorithm, 5, options)
+        opt.run(40)
+        assert opt.exploration_scale == 1.0
+        assert "exploration_scale" not in opt.history
+        return (float(opt.evaluate_mean()).hex(), float(opt.covariances.sum()).hex(),
+                float(opt.mean.sum()).hex())
+
+    got = run({"step_size_control": "none", "cost_to_go": "per_step"} if explicit else {})
+    if _sanitized():
+        # The pins hold for the Release build (the first stage of .ci/run checks them); here,
+        # the paper's readings named explicitly give the default's bits in this build.
+        assert got == run({} if explicit else {"step_size_control": "none",
+                                               "cost_to_go": "per_step"})
+    else:
+        assert got == PINNED[(preset, algorithm)]
 
 
 def test_step_size_options_round_trip_and_are_recorded():
