@@ -17,5 +17,7 @@ command -v taskset >/dev/null && pin=(taskset -c 0)
 # execution and simulator-in-the-loop learning (goals: via error <= 1 mm, 80 iterations <= 60 s).
 .venv/bin/python benchmarks/bench_animation.py
 .venv/bin/python benchmarks/bench_simulation.py
+# Issue 15: reading a demonstration from ROS 1 and ROS 2 bags against the same CSV.
+.venv/bin/python benchmarks/bench_bags.py
 # Not here, because it takes about an hour: the 1,000-iteration protocol of issue 14
 # (docs/algorithms.md, "Long runs"):  .venv/bin/python benchmarks/bench_long_runs.py --seeds 20
