@@ -39,6 +39,7 @@ from matplotlib.ticker import MaxNLocator
 import pi2kcca
 from pi2kcca.files import atomic_file
 from pi2kcca.paper import ALGORITHM_LABELS
+from pi2kcca.runs import task_of_run_folder
 
 FORMATS = (".gif", ".mp4")
 VIEWS = ("auto", "top", "3d")
@@ -483,43 +484,6 @@ def read_trajectory_json(path: str | os.PathLike) -> StoredMovement:
     return StoredMovement(names, times, positions, meta)
 
 
-def _task_of_folder(directory: Path, movement: StoredMovement, task: str | None):
-    """The task a run folder's movement was made for: ``task`` if given (a preset or a task
-    file); else, for learned/TASK/ALGORITHM/ of `reproduce`, the TOML its results.json holds;
-    else the preset trajectory.json names, if run.json (when there) says it is that preset."""
-    from pi2kcca.task_files import TaskSource, resolve_task, task_of
-
-    if task is not None:
-        return task_of(resolve_task(task))
-    name = movement.meta.get("task")
-    if not isinstance(name, str):
-        raise ValueError(  # noqa: TRY004  (the file's content, not an argument)
-            f"{directory / 'trajectory.json'} names no task: give it with --task")
-    results = directory.parent.parent.parent / "results.json"
-    if directory.parent.name == name and results.is_file():
-        try:
-            info = json.loads(results.read_text(encoding="utf-8"))["tasks"][name]
-            return task_of(TaskSource(name, info["toml"], info.get("base_dir", "."),
-                                      info.get("origin", name)))
-        except (OSError, ValueError, KeyError, TypeError):
-            pass  # not a results.json that knows the task: try the presets
-    presets = list(pi2kcca.task_names())
-    if name not in presets:
-        raise ValueError(f"the run's task '{name}' is not a preset: give its task file with "
-                         "--task FILE")
-    source = resolve_task(name)
-    run = directory / "run.json"
-    if run.is_file():
-        try:
-            sha = json.loads(run.read_text(encoding="utf-8")).get("task_sha256")
-        except (OSError, ValueError, AttributeError) as error:
-            raise ValueError(f"cannot read {run}: {error}") from None
-        if sha is not None and sha != source.sha256:
-            raise ValueError(f"the run's task is named '{name}' but is not that preset (run.json "
-                             "holds another task_sha256): give its task file with --task FILE")
-    return task_of(source)
-
-
 def animate_run(directory: str | os.PathLike, path: str | os.PathLike | None = None, *,
                 task: str | None = None, fps: float = DEFAULT_FPS, view: str = "auto",
                 size: tuple[int, int] = DEFAULT_SIZE) -> Animation:
@@ -539,7 +503,7 @@ def animate_run(directory: str | os.PathLike, path: str | os.PathLike | None = N
     _checked_fps(fps)
     _checked_size(size, suffix)
     movement = read_trajectory_json(directory / "trajectory.json")
-    the_task = _task_of_folder(directory, movement, task)
+    the_task = task_of_run_folder(directory, movement.meta.get("task"), task)
     if movement.joint_names != list(the_task.joint_names):
         raise ValueError(f"the trajectory's joints {', '.join(movement.joint_names)} are not "
                          f"the task {the_task.name}'s {', '.join(the_task.joint_names)}")

@@ -966,7 +966,7 @@ def _simulate(args: argparse.Namespace, argv: list[str]) -> int:
     import json
 
     from pi2kcca.files import write_json_atomic
-    from pi2kcca.task_files import resolve_task, task_of
+    from pi2kcca.runs import task_of_run_folder
 
     simulation = _simulator_module()
     folder = Path(args.directory)
@@ -978,7 +978,9 @@ def _simulate(args: argparse.Namespace, argv: list[str]) -> int:
         task_name = json.loads((folder / "run.json").read_text())["task"]
     except (ValueError, KeyError, TypeError) as error:
         raise UserError(f"{folder / 'run.json'} is not a run record: {error}") from None
-    task = task_of(resolve_task(task_name))
+    # The same lookup as `animate`: an edited copy of a preset that kept its name is not
+    # simulated as the preset.
+    task = task_of_run_folder(folder, task_name, args.task)
     dmp = pi2kcca.Dmp.load(str(folder / "dmp.json"))
     if (dmp.n_dofs, dmp.n_basis) != (task.dmp.n_dofs, task.dmp.n_basis):
         raise UserError(f"{folder / 'dmp.json'} has {dmp.n_dofs} joints and {dmp.n_basis} "
@@ -1256,6 +1258,9 @@ def build_parser() -> argparse.ArgumentParser:
                           help="the PD loop's natural frequency (default: 10)")
     simulate.add_argument("--saturate", action="store_true",
                           help="clamp each joint's torque to its effort limit")
+    simulate.add_argument("--task", metavar="TASK", help="the run's task (a preset name or "
+                          "task file), when the folder does not identify it (default: the task "
+                          "of run.json)")
     simulate.add_argument("--json", action="store_true", help="print the report as JSON")
     simulate.set_defaults(handler=_simulate)
 

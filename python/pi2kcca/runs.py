@@ -108,6 +108,44 @@ def execute_run(spec: RunSpec,
     return to_jsonable(record)
 
 
+def task_of_run_folder(directory: Path, name: Any, task: str | None = None):
+    """The task a run folder's movement was made for (`pi2kcca animate`, `pi2kcca simulate`):
+    ``task`` if given (a preset or a task file); else, for learned/TASK/ALGORITHM/ of
+    `reproduce`, the TOML its results.json holds; else the preset called ``name`` (the task its
+    trajectory.json or run.json names), if run.json (when there) says it is that preset.
+    ValueError when the folder does not identify its task."""
+    from pi2kcca.task_files import TaskSource, resolve_task
+
+    directory = Path(directory)
+    if task is not None:
+        return task_of(resolve_task(task))
+    if not isinstance(name, str):
+        raise ValueError(  # noqa: TRY004  (the file's content, not an argument)
+            f"{directory / 'trajectory.json'} names no task: give it with --task")
+    results = directory.parent.parent.parent / "results.json"
+    if directory.parent.name == name and results.is_file():
+        try:
+            info = json.loads(results.read_text(encoding="utf-8"))["tasks"][name]
+            return task_of(TaskSource(name, info["toml"], info.get("base_dir", "."),
+                                      info.get("origin", name)))
+        except (OSError, ValueError, KeyError, TypeError):
+            pass  # not a results.json that knows the task: try the presets
+    if name not in list(pi2kcca.task_names()):
+        raise ValueError(f"the run's task '{name}' is not a preset: give its task file with "
+                         "--task FILE")
+    source = resolve_task(name)
+    run = directory / "run.json"
+    if run.is_file():
+        try:
+            sha = json.loads(run.read_text(encoding="utf-8")).get("task_sha256")
+        except (OSError, ValueError, AttributeError) as error:
+            raise ValueError(f"cannot read {run}: {error}") from None
+        if sha is not None and sha != source.sha256:
+            raise ValueError(f"the run's task is named '{name}' but is not that preset (run.json "
+                             "holds another task_sha256): give its task file with --task FILE")
+    return task_of(source)
+
+
 # Above this many time steps a task's runs and files are large enough to say so up front (the
 # presets have 301 to 501).
 LARGE_TASK_STEPS = 100_000

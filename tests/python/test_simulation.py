@@ -229,3 +229,19 @@ def test_a_task_file_with_its_own_urdf_is_simulated_from_that_file(tmp_path):
     movement = task.dmp.rollout(task.grid)
     heavier = sim.simulate(movement).peak_torques[0]
     assert heavier > 1.2 * simulate(pi2kcca.load_task("scara-two-via"), movement).peak_torques[0]
+
+
+def test_cli_simulate_finds_the_task_as_animate_does(tmp_path, capsys):
+    # An edited copy of a preset that kept its name: simulate must not take the preset for it
+    # (it did, by the name in run.json); --task names the file.
+    source = pi2kcca.preset_toml("scara-one-via")
+    assert source.count("exploration = 300.0") == 1
+    toml = tmp_path / "t.toml"
+    toml.write_text(source.replace("exploration = 300.0", "exploration = 301.0"))
+    out = tmp_path / "run"
+    assert cli.main(["run", str(toml), "--algorithm", "pi2", "--iterations", "1",
+                     "--no-figures", "--quiet", "--output", str(out)]) == 0
+    capsys.readouterr()
+    assert cli.main(["simulate", str(out)]) == 2
+    assert "is not that preset" in capsys.readouterr().err
+    assert cli.main(["simulate", str(out), "--task", str(toml)]) == 0
