@@ -179,7 +179,8 @@ def _drawing_time(job: tuple[str, dict[str, Any]]) -> float:
 
 @contextlib.contextmanager
 def drawing_figures(results: dict[str, Any], output: str | os.PathLike, workers: int = 1):
-    """Starts drawing the three figures of every task (see pi2kcca.plotting) in up to
+    """Starts drawing the figures of every task (three PNGs, pi2kcca.plotting, and its
+    animation, pi2kcca.animation) in up to
     ``workers`` processes (matplotlib is single-threaded and the figures are independent), and
     yields a function that waits for them and returns their paths, so that the caller can
     write other files meanwhile. With one worker they are drawn when that function is called.
@@ -209,7 +210,7 @@ def drawing_figures(results: dict[str, Any], output: str | os.PathLike, workers:
 
 def write_figures(results: dict[str, Any], output: str | os.PathLike,
                   workers: int = 1) -> list[Path]:
-    """The three figures of every task (see pi2kcca.plotting), drawn by up to ``workers``
+    """The figures of every task (see drawing_figures), drawn by up to ``workers``
     processes."""
     with drawing_figures(results, output, workers) as figures:
         return figures()
