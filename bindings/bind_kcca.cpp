@@ -7,6 +7,7 @@
 #include "locking.hpp"
 #include "numpy.hpp"
 #include "pi2kcca/kcca/kcca.hpp"
+#include "pi2kcca/kcca/outer_loop.hpp"
 
 namespace pi2kcca::bindings {
 
@@ -56,6 +57,25 @@ auto fitted_array(Get get) {
 
 void bind_kcca(py::module_& m) {
   py::register_exception<NumericalError>(m, "NumericalError", PyExc_RuntimeError);
+
+  m.def(
+      "null_correlation_level",
+      [](int n, int p, int q, double quantile, const std::string& kernel,
+         std::optional<double> width, int degree, double offset, double regularisation,
+         std::optional<int> n_components) {
+        const KccaOptions options =
+            make_options(kernel, width, degree, offset, regularisation, n_components);
+        py::gil_scoped_release release;
+        return null_correlation_level(n, p, q, options, quantile);
+      },
+      py::arg("n"), py::arg("p"), py::arg("q"), py::kw_only(), py::arg("quantile") = 0.95,
+      py::arg("kernel") = "rbf", py::arg("width") = py::none(),
+      py::arg("degree") = kDefaults.kernel.degree, py::arg("offset") = kDefaults.kernel.offset,
+      py::arg("regularisation") = kDefaults.regularisation,
+      py::arg("n_components") = py::none(),
+      "The outer loop's gate level: the quantile of the first canonical correlation between "
+      "independent standard normal samples X (n, p) and Y (n, q) under these Kcca options, "
+      "from a fixed set of draws (the same value on every call; memoised).");
 
   py::class_<SharedKcca>(
       m, "Kcca",

@@ -79,6 +79,28 @@ auto state_batch(Get get) {
 void bind_pi2(py::module_& m) {
   py::class_<SoftmaxSettings>(m, "SoftmaxSettings");
 
+  m.def(
+      "kcca_paper_reading",
+      [] {
+        // The options in which the paper's literal reading of Sections 4.2-4.3 differs from
+        // today's defaults, by their OptimizerConfig names (C++: paper_reading()).
+        const OuterLoopSettings paper = paper_reading();
+        py::dict out;
+        out["kcca_samples"] = to_string(paper.samples);
+        out["kcca_deviations"] = paper.deviations;
+        out["kcca_gate"] = paper.gate;
+        out["kcca_shrink"] = paper.shrink;
+        out["kcca_predicted_fraction"] = paper.predicted_fraction;
+        out["kcca_joint1_cma"] = paper.joint1_cma;
+        out["kcca_whiten"] = paper.whiten;
+        out["kcca_best"] = paper.best;
+        out["kcca_buffer_iterations"] = paper.buffer_iterations;
+        return out;
+      },
+      "The optimiser options of the paper's literal reading of the KCCA outer loop (the first "
+      "release's defaults, which reproduce its results bit for bit): Optimizer(dmp, cost, "
+      "**pi2kcca.kcca_paper_reading()).");
+
   py::class_<OptimizerConfig>(m, "OptimizerConfig",
                               "Every option of the optimiser; pass them by keyword.")
       .def(py::init<>())
@@ -202,7 +224,7 @@ void bind_pi2(py::module_& m) {
       .def_property(
           "kcca_buffer_iterations", [](const OptimizerConfig& c) { return c.kcca.buffer_iterations; },
           [](OptimizerConfig& c, int v) { c.kcca.buffer_iterations = v; },
-          "kcca_samples='buffer': how many recorded iterations' elites are kept.")
+          "kcca_samples='buffer': how many recorded iterations' samples are kept.")
       .def_property(
           "kcca_time_stride", [](const OptimizerConfig& c) { return c.kcca.time_stride; },
           [](OptimizerConfig& c, int v) { c.kcca.time_stride = v; },
@@ -211,6 +233,48 @@ void bind_pi2(py::module_& m) {
           "kcca_deviations", [](const OptimizerConfig& c) { return c.kcca.deviations; },
           [](OptimizerConfig& c, bool v) { c.kcca.deviations = v; },
           "Fit deviations from the mean (True) or absolute weights (False, the paper's).")
+      .def_property(
+          "kcca_best", [](const OptimizerConfig& c) { return c.kcca.best; },
+          [](OptimizerConfig& c, int v) { c.kcca.best = v; },
+          "kcca_samples 'elites' or 'buffer': the best this many of each iteration's elites "
+          "enter the fit (0: all of them, the first release's).")
+      .def_property(
+          "kcca_whiten", [](const OptimizerConfig& c) { return c.kcca.whiten; },
+          [](OptimizerConfig& c, bool v) { c.kcca.whiten = v; },
+          "With kcca_deviations and sampled roll-outs: fit on the deviations standardised by "
+          "the exploration covariance they were drawn from, and map predictions back through "
+          "the current one.")
+      .def_property(
+          "kcca_gate", [](const OptimizerConfig& c) { return c.kcca.gate; },
+          [](OptimizerConfig& c, bool v) { c.kcca.gate = v; },
+          "Predict for joint d only when its first canonical correlation exceeds the null "
+          "level of independent samples (pi2kcca.null_correlation_level).")
+      .def_property(
+          "kcca_gate_quantile", [](const OptimizerConfig& c) { return c.kcca.gate_quantile; },
+          [](OptimizerConfig& c, double v) { c.kcca.gate_quantile = v; },
+          "The gate's null level: this quantile of the null distribution, in (0, 1).")
+      .def_property(
+          "kcca_shrink", [](const OptimizerConfig& c) { return c.kcca.shrink; },
+          [](OptimizerConfig& c, bool v) { c.kcca.shrink = v; },
+          "Shift joint d's exploration mean by rho_1 times the predicted shift (True) or all "
+          "of it (False, the paper's).")
+      .def_property(
+          "kcca_predicted_fraction",
+          [](const OptimizerConfig& c) { return c.kcca.predicted_fraction; },
+          [](OptimizerConfig& c, double v) { c.kcca.predicted_fraction = v; },
+          "The share of roll-outs that explore around predictions in the prediction mode, in "
+          "(0, 1]; the others explore independently (1: the paper's).")
+      .def_property(
+          "kcca_joint1_cma", [](const OptimizerConfig& c) { return c.kcca.joint1_cma; },
+          [](OptimizerConfig& c, bool v) { c.kcca.joint1_cma = v; },
+          "PI^2-CMA-KCCA: joint 1 adapts its covariance too (True), or keeps PI^2's (False, "
+          "the paper's Section 4.3).")
+      .def_property(
+          "kcca_control", [](const OptimizerConfig& c) { return to_string(c.kcca.control); },
+          [](OptimizerConfig& c, const std::string& v) { c.kcca.control = parse_kcca_control(v); },
+          "A control of the comparison: 'none' (the outer loop), 'shuffled' (KCCA on "
+          "mismatched pairs) or 'offset' (joint d shifted by its window's mean sample, no "
+          "KCCA).")
       .def_property(
           "kcca_kernel", [](const OptimizerConfig& c) { return to_string(c.kcca.kcca.kernel.type); },
           [](OptimizerConfig& c, const std::string& v) {
@@ -411,6 +475,22 @@ void bind_pi2(py::module_& m) {
               out["correlations"] = to_numpy(correlations);
               out["kcca_fallback"] = fallback;
               out["note"] = notes;
+              const int joints = o.n_dofs() - 1;
+              RowMatrixXd levels(h.size(), joints), size(h.size(), joints),
+                  cosine(h.size(), joints);
+              py::array_t<bool> open({static_cast<py::ssize_t>(h.size()),
+                                      static_cast<py::ssize_t>(joints)});
+              auto gate = open.mutable_unchecked<2>();
+              for (size_t p = 0; p < h.size(); ++p) {
+                levels.row(p) = h[p].null_levels.transpose();
+                size.row(p) = h[p].shift_size.transpose();
+                cosine.row(p) = h[p].shift_cosine.transpose();
+                for (int d = 0; d < joints; ++d) gate(p, d) = h[p].gate_open[d];
+              }
+              out["null_levels"] = to_numpy(levels);
+              out["gate_open"] = open;
+              out["shift_size"] = to_numpy(size);
+              out["shift_cosine"] = to_numpy(cosine);
             }
             return out;
           },
@@ -418,7 +498,10 @@ void bind_pi2(py::module_& m) {
           "with step-size control exploration_scale (s after the update); "
           "with the KCCA variants also mode (the mode the next iteration explores in), "
           "decline_rate T_r, correlations (first canonical correlation per joint d >= 2), "
-          "kcca_fallback and note.");
+          "kcca_fallback, note, and per joint d >= 2 null_levels (the gate's), gate_open, "
+          "shift_size (RMS shift of the predicted roll-outs' exploration mean over the RMS "
+          "exploration length) and shift_cosine (of the average shift with the way back to the "
+          "latest fit's mean; NaN where nothing was predicted).");
 }
 
 void bind_cma(py::module_& m) {

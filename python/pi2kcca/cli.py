@@ -376,11 +376,21 @@ def _add_optimizer_options(parser: argparse.ArgumentParser) -> list[str]:
         else:
             continue
         names.append(name)
+    group.add_argument(
+        "--paper-reading", action="store_true",
+        help="the KCCA outer loop as the paper writes it (the first release's defaults, bit "
+             "for bit): the options of pi2kcca.kcca_paper_reading(); options given by name "
+             "override them (docs/algorithms.md, 'The outer loop')")
     return names
 
 
 def _options_of(args: argparse.Namespace, names: list[str]) -> dict[str, Any]:
-    return {n: getattr(args, f"opt_{n}") for n in names if getattr(args, f"opt_{n}") is not None}
+    import pi2kcca
+
+    given = {n: getattr(args, f"opt_{n}") for n in names if getattr(args, f"opt_{n}") is not None}
+    if getattr(args, "paper_reading", False):
+        return {**pi2kcca.kcca_paper_reading(), **given}
+    return given
 
 
 # --- output modes ---------------------------------------------------------------------------

@@ -49,6 +49,18 @@ def optimizer_option_defaults() -> dict[str, Any]:
     return out
 
 
+def outer_loop_reading(options: dict[str, Any]) -> str:
+    """Which reading of the KCCA outer loop options give: "paper" (every option of
+    pi2kcca.kcca_paper_reading() at its paper value: the first release, bit for bit), "gated"
+    (none of them given: today's default) or "custom" (docs/algorithms.md, "The outer loop")."""
+    paper = pi2kcca.kcca_paper_reading()
+    if all(options.get(k) == v for k, v in paper.items()):
+        return "paper"
+    if not any(k in options for k in paper):
+        return "gated"
+    return "custom"
+
+
 def option_help(name: str) -> str:
     doc = getattr(type(pi2kcca.OptimizerConfig()), name).__doc__ or ""
     # pybind11 prepends a signature line to property docstrings only for methods; keep the text.

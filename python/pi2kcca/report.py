@@ -21,9 +21,17 @@ import numpy as np
 from pi2kcca.executors import init_worker, pool_context
 from pi2kcca.files import to_jsonable, write_json_atomic, write_text_atomic
 from pi2kcca.paper import ALGORITHM_LABELS, PAPER_NUMBERS
+from pi2kcca.plan import outer_loop_reading
 from pi2kcca.results import write_results
 from pi2kcca.runs import policy_trajectory
 from pi2kcca.task_files import TaskSource, task_of
+
+_READINGS = {
+    "gated": "the gated default (docs/algorithms.md, \"The outer loop\"; `--paper-reading` "
+             "runs the paper's literal reading)",
+    "paper": "the paper's literal reading (`--paper-reading`, the first release's defaults)",
+    "custom": "options of its own (neither the gated default nor the paper's reading)",
+}
 
 MD_LABELS = {"pi2": "PI²", "pi2_cma": "PI²-CMA", "pi2_kcca": "PI²-KCCA",
              "pi2_cma_kcca": "PI²-CMA-KCCA"}
@@ -506,7 +514,8 @@ def report_markdown(results: dict[str, Any], command: str | None = None) -> str:
               f"{plan['seed']}; each run's seed is derived from it and the run's task, "
               "algorithm and repeat (results.json has every seed). Optimiser options beyond "
               "the defaults: "
-              f"{plan['option_overrides'] or 'none'}.", "",
+              f"{plan['option_overrides'] or 'none'}. KCCA outer loop: "
+              f"{_READINGS[outer_loop_reading(plan['option_overrides'])]}.", "",
              "Definitions: the *final cost* of a run is the noise-free cost J of the mean "
              "weights after the last iteration (Eq. (17) for the paper's tasks, the task-space "
              "cost for their `-task` twins, docs/tasks.md); the *learning curve* is J after 0, "

@@ -8,6 +8,7 @@ add_executable(pi2kcca_tests
   test_robots.cpp
   test_tasks.cpp
   test_kcca.cpp
+  test_outer_loop.cpp
   test_kinematics_threads.cpp
 )
 target_link_libraries(pi2kcca_tests PRIVATE pi2kcca::core GTest::gtest_main Threads::Threads)

@@ -501,10 +501,11 @@ TEST(KccaOuterLoop, ComponentsBeyondTheSampleSetsAreRefused) {
   const pi2kcca::ViaPointCost cost(grid, goal, {});
   ASSERT_EQ(cost.n_steps(), 201);
   struct Case { pi2kcca::KccaSamples samples; int most; const char* source; };
-  // time_indexed: steps 0, 25, ..., 200 (9 rows); elites: 10; buffer: 5 iterations x 10.
+  // time_indexed: steps 0, 25, ..., 200 (9 rows); elites: the best 3 of 10 (kcca best);
+  // buffer: 10 iterations x 3.
   for (const Case& c : {Case{pi2kcca::KccaSamples::kTimeIndexed, 9, "every 25th of 201 steps"},
-                        Case{pi2kcca::KccaSamples::kElites, 10, "10 elites"},
-                        Case{pi2kcca::KccaSamples::kBuffer, 50, "5 iterations x 10 elites"}}) {
+                        Case{pi2kcca::KccaSamples::kElites, 3, "3 elites"},
+                        Case{pi2kcca::KccaSamples::kBuffer, 30, "10 iterations x 3 elites"}}) {
     pi2kcca::OptimizerConfig config;
     config.algorithm = pi2kcca::Algorithm::kPi2Kcca;
     config.kcca.samples = c.samples;

@@ -55,7 +55,10 @@ def test_prediction_waits_for_patterns():
 
 
 def test_predicted_means_match_an_independent_kcca_fit():
-    opt = optimizer(kcca_samples="elites", kcca_deviations=True, kcca_regularisation=0.1)
+    # Raw deviations of every elite, no gate, the whole shift, every roll-out predicted.
+    opt = optimizer(kcca_samples="elites", kcca_deviations=True, kcca_regularisation=0.1,
+                    kcca_whiten=False, kcca_best=0, kcca_gate=False, kcca_shrink=False,
+                    kcca_predicted_fraction=1.0)
     rng = np.random.default_rng(2)
     opt.tell(costs_for(opt, rng), noise_free_cost=100.0)
     mean_before = opt.mean
@@ -77,13 +80,44 @@ def test_predicted_means_match_an_independent_kcca_fit():
         np.testing.assert_allclose(noise[:, d] - exploration[:, d], predicted, atol=1e-10)
 
 
+def test_the_defaults_predict_a_shrunk_standardised_shift_for_part_of_the_rollouts():
+    # The default reading: the best 3 roll-outs' deviations standardised by the exploration
+    # they were drawn from (here 4 I: L = 2 I), rho_1 of the predicted shift, the first half
+    # of the roll-outs predicted (the gate is opened by hand: it is tested in C++).
+    opt = optimizer(kcca_samples="elites", exploration=4.0, kcca_gate=False)
+    rng = np.random.default_rng(2)
+    opt.tell(costs_for(opt, rng), noise_free_cost=100.0)
+    mean_before = opt.mean
+    samples = opt.ask()
+    opt.tell(costs_for(opt, rng), noise_free_cost=50.0)  # record on these samples
+    best = list(opt.elites)[:3]
+    standardised = (samples[best] - mean_before) / 2.0  # (3, D, M)
+    opt.tell(costs_for(opt, rng), noise_free_cost=49.99)
+    assert opt.history["mode"][-1] == "predict"
+    mean = opt.mean
+    samples = opt.ask()
+    shift = opt.noise - opt.exploration
+    np.testing.assert_allclose(shift[:, 0], 0.0, atol=1e-14)
+    np.testing.assert_allclose(shift[K // 2:], 0.0, atol=1e-14)  # explore independently
+    z1 = opt.exploration[:K // 2, 0] / 2.0
+    for d in (1, 2):
+        reference = pi2kcca.Kcca(kernel="rbf", regularisation=0.1)
+        reference.fit(standardised[:, 0], standardised[:, d])
+        rho = reference.correlations[0]
+        np.testing.assert_allclose(shift[:K // 2, d], 2.0 * rho * reference.predict(z1),
+                                   atol=1e-10)
+    assert np.all(opt.history["gate_open"][-1])
+    del mean
+
+
 def test_a_failed_fit_falls_back_to_independent_exploration():
-    # Joint 1 barely explores: its samples are identical to the last bit, which KCCA refuses.
+    # Joint 1 barely explores: its samples are identical to the last bit, which KCCA refuses
+    # (standardised deviations, the default, would not be: kcca_whiten off).
     tiny = [1e-300 * np.eye(M), np.eye(M), np.eye(M)]
     rng = np.random.default_rng(3)
     opt = pi2kcca.Optimizer.external(np.full((D, M), 3.0), basis(), algorithm="pi2_kcca",
                                      n_rollouts=K, exploration=1.0, initial_covariances=tiny,
-                                     kcca_samples="elites")
+                                     kcca_samples="elites", kcca_whiten=False)
     for J in [100.0, 50.0, 49.99]:
         opt.tell(costs_for(opt, rng), noise_free_cost=J)
     h = opt.history
@@ -99,13 +133,43 @@ def test_kcca_needs_the_noise_free_cost():
     assert len(opt.history["noise_free_cost"]) == 0
 
 
-def test_cma_kcca_keeps_joint_one_on_vanilla_pi2():
-    opt = optimizer(algorithm="pi2_cma_kcca")
-    rng = np.random.default_rng(4)
-    for J in [100.0, 90.0, 80.0, 79.99, 79.98]:
+def test_cma_kcca_keeps_joint_one_on_vanilla_pi2_in_the_papers_reading():
+    for joint1_cma in (False, True):
+        opt = optimizer(algorithm="pi2_cma_kcca", kcca_joint1_cma=joint1_cma)
+        rng = np.random.default_rng(4)
+        for J in [100.0, 90.0, 80.0, 79.99, 79.98]:
+            opt.tell(costs_for(opt, rng), noise_free_cost=J)
+        assert np.array_equal(opt.covariances[0], np.eye(M)) == (not joint1_cma)
+        assert not np.allclose(opt.covariances[1], np.eye(M))
+
+
+def test_the_papers_reading_names_the_first_releases_defaults():
+    paper = pi2kcca.kcca_paper_reading()
+    assert paper == {"kcca_samples": "time_indexed", "kcca_deviations": False,
+                     "kcca_gate": False, "kcca_shrink": False,
+                     "kcca_predicted_fraction": 1.0, "kcca_joint1_cma": False,
+                     "kcca_whiten": False, "kcca_best": 0, "kcca_buffer_iterations": 5}
+    config = pi2kcca.OptimizerConfig()
+    assert {k: getattr(config, k) for k in paper} != paper  # today's defaults differ
+    from pi2kcca.plan import outer_loop_reading
+    assert outer_loop_reading(paper) == "paper"
+    assert outer_loop_reading({}) == "gated"
+    assert outer_loop_reading({"kcca_gate": False}) == "custom"
+
+
+def test_the_history_records_the_gate_and_the_shifts():
+    opt = optimizer(algorithm="pi2_cma_kcca", kcca_samples="elites", kcca_best=4)
+    rng = np.random.default_rng(5)
+    for J in [100.0, 50.0, 49.99, 49.98]:
         opt.tell(costs_for(opt, rng), noise_free_cost=J)
-    np.testing.assert_array_equal(opt.covariances[0], np.eye(M))
-    assert not np.allclose(opt.covariances[1], np.eye(M))
+    h = opt.history
+    assert h["null_levels"].shape == h["gate_open"].shape == h["shift_size"].shape == (4, D - 1)
+    assert h["gate_open"].dtype == bool
+    # The gate's level is the memoised null of 4 standard normal samples in M dimensions.
+    np.testing.assert_array_equal(h["null_levels"][1], pi2kcca.null_correlation_level(4, M, M))
+    np.testing.assert_array_equal(h["gate_open"][1], h["correlations"][1] > h["null_levels"][1])
+    # Nothing was predicted before the prediction mode: no shift recorded.
+    assert np.all(np.isnan(h["shift_size"][:3]))
 
 
 @pytest.mark.parametrize(
@@ -116,6 +180,11 @@ def test_cma_kcca_keeps_joint_one_on_vanilla_pi2():
         (dict(kcca_regularisation=0.0), "regularisation"),
         (dict(kcca_width=-1.0), "width"),
         (dict(time_varying_noise=True), "time_varying_noise is not supported"),
+        (dict(kcca_predicted_fraction=0.0), "kcca_predicted_fraction must be in"),
+        (dict(kcca_predicted_fraction=1.5), "kcca_predicted_fraction must be in"),
+        (dict(kcca_gate_quantile=1.0), "kcca_gate_quantile must be in"),
+        (dict(kcca_best=-1), "kcca_best must be >= 0"),
+        (dict(kcca_control="random"), "kcca_control must be"),
     ],
 )
 def test_bad_outer_loop_options(options, message):

@@ -295,6 +295,45 @@ def test_without_step_size_control_the_results_are_todays_bit_for_bit(preset, al
         assert got == PINNED[(preset, algorithm)]
 
 
+# The KCCA variants, same measures: computed by the first release (before the gated outer loop).
+# pi2kcca.kcca_paper_reading() must reproduce them bit for bit.
+PINNED_KCCA = {
+    ("scara-two-via", "pi2_kcca"): ("0x1.ffc96469e35fcp+29", "0x1.1940000000000p+13",
+                                    "-0x1.8af1b6c4082eep+12"),
+    ("scara-two-via", "pi2_cma_kcca"): ("0x1.00ed4784a1ce7p+30", "0x1.eb4ed3a57b1f3p+12",
+                                        "-0x1.9207434524445p+12"),
+    ("sawyer-one-via", "pi2_kcca"): ("0x1.25e8e4a0a3ac8p+34", "0x1.d4c0000000000p+15",
+                                     "-0x1.70f32f3a9cd27p+13"),
+    ("sawyer-one-via", "pi2_cma_kcca"): ("0x1.0b642cdacd4e6p+34", "0x1.112523088d981p+16",
+                                         "-0x1.51b1f59ee40bep+13"),
+    ("sawyer-one-via-task", "pi2_kcca"): ("0x1.c009b3870d821p+47", "0x1.5f90000000000p+17",
+                                          "-0x1.33b21089ba9f3p+13"),
+    ("sawyer-one-via-task", "pi2_cma_kcca"): ("0x1.81db23ed86327p+47", "0x1.1f6b37bc15379p+17",
+                                              "-0x1.28aafeac1b728p+13"),
+}
+
+
+@pytest.mark.parametrize("preset, algorithm", sorted(PINNED_KCCA))
+def test_the_papers_reading_of_the_outer_loop_is_the_first_release_bit_for_bit(preset,
+                                                                                algorithm):
+    from pi2kcca.plan import _new_optimizer
+    from pi2kcca.task_files import resolve_task, task_of
+
+    def run(options):
+        opt = _new_optimizer(task_of(resolve_task(preset)), algorithm, 5, options)
+        opt.run(40)
+        return (float(opt.evaluate_mean()).hex(), float(opt.covariances.sum()).hex(),
+                float(opt.mean.sum()).hex())
+
+    got = run(pi2kcca.kcca_paper_reading())
+    if _sanitized():
+        # (see above) this build's bits differ from the Release build's; the reading still
+        # differs from the gated default.
+        assert got != run({})
+    else:
+        assert got == PINNED_KCCA[(preset, algorithm)]
+
+
 def test_step_size_options_round_trip_and_are_recorded():
     config = pi2kcca.OptimizerConfig()
     assert (config.step_size_control, config.step_size_target, config.step_size_rate,

@@ -164,7 +164,13 @@ void Optimizer::initialise(const Eigen::MatrixXd& initial_weights) {
                             "time_varying_noise is not supported with them");
     outer_.emplace(D, M, config_.n_elites, N, config_.kcca);
   }
+  standard_shift_ = Eigen::VectorXd::Zero(M);
+  shift_sum_ = Eigen::MatrixXd::Zero(D, M);
+  shift_squares_ = Eigen::VectorXd::Zero(D);
+  shift_size_ = Eigen::VectorXd::Constant(std::max(D - 1, 0), std::numeric_limits<double>::quiet_NaN());
+  shift_cosine_ = shift_size_;
   const int columns = (time_varying_ ? N : 1) * K * D;
+  if (outer_ && outer_->whitened()) standardised_ = Eigen::MatrixXd::Zero(M, columns);
   noise_ = Eigen::MatrixXd::Zero(M, columns);
   exploration_ = Eigen::MatrixXd::Zero(M, columns);
   mean_before_ = mean_;
@@ -214,6 +220,13 @@ void Optimizer::sample() {
   // it s is 1 and nothing is multiplied, so that the paper's algorithms stay bit for bit.
   const bool scaled = scale_ != 1.0;
   const double deviation = std::sqrt(scale_);
+  // Only the first ceil(f K) roll-outs explore around predictions (kcca predicted_fraction);
+  // the rest explore independently, and selection arbitrates between the two.
+  const int n_predicted =
+      predicting ? static_cast<int>(std::ceil(config_.kcca.predicted_fraction * K - 1e-9)) : 0;
+  shift_sum_.setZero();
+  shift_squares_.setZero();
+  const bool whitened = outer_ && outer_->whitened();
   for (int k = 0; k < K; ++k)
     for (int i = 0; i < copies; ++i)
       for (int d = 0; d < D; ++d) {
@@ -221,14 +234,46 @@ void Optimizer::sample() {
         const int column = (k * copies + i) * D + d;
         exploration_.col(column).noalias() = factors_[d].matrixL() * normals_;
         if (scaled) exploration_.col(column) *= deviation;
-        if (predicting && d > 0) {
-          outer_->predict(d, samples_.col((k * copies + i) * D), mean_, predicted_);
-          samples_.col(column) = predicted_ + exploration_.col(column);
+        if (whitened) standardised_.col(column) = normals_;
+        if (d > 0 && k < n_predicted && outer_->predicts(d)) {
+          if (whitened) {
+            // A standardised shift y from joint 1's standardised deviation: the sample is
+            // mean + sqrt(s) L_d (y + z), whose standardised deviation is y + z.
+            outer_->predict(d, standardised_.col((k * copies + i) * D), mean_, standard_shift_);
+            standardised_.col(column) += standard_shift_;
+            predicted_.noalias() = factors_[d].matrixL() * standard_shift_;
+            if (scaled) predicted_ *= deviation;
+            samples_.col(column) = mean_.row(d).transpose() + predicted_ + exploration_.col(column);
+          } else {
+            outer_->predict(d, samples_.col((k * copies + i) * D), mean_, predicted_);
+            samples_.col(column) = predicted_ + exploration_.col(column);
+            predicted_ -= mean_.row(d).transpose();  // the shift, for the diagnostics
+          }
+          shift_sum_.row(d) += predicted_.transpose();
+          shift_squares_[d] += predicted_.squaredNorm();
         } else {
           samples_.col(column) = mean_.row(d).transpose() + exploration_.col(column);
         }
         noise_.col(column) = samples_.col(column) - mean_.row(d).transpose();
       }
+  // Diagnostics of the predictions (Section 4.2's prediction mode): per joint d >= 2 the RMS
+  // shift of the exploration mean over the RMS length of the exploration itself, and the cosine
+  // between the average shift and the way back to the mean of the latest fit (near 1: the
+  // prediction pulls the mean back to where the patterns were recorded).
+  shift_size_.setConstant(std::numeric_limits<double>::quiet_NaN());
+  shift_cosine_.setConstant(std::numeric_limits<double>::quiet_NaN());
+  if (n_predicted > 0) {
+    for (int d = 1; d < D; ++d) {
+      if (!outer_->predicts(d)) continue;
+      const double spread = scale_ * covariances_[d].trace();
+      shift_size_[d - 1] = std::sqrt(shift_squares_[d] / (n_predicted * copies) / spread);
+      const double back = (outer_->recorded_mean().row(d) - mean_.row(d)).norm();
+      const double shift = shift_sum_.row(d).norm();
+      if (back > 0.0 && shift > 0.0)
+        shift_cosine_[d - 1] =
+            shift_sum_.row(d).dot(outer_->recorded_mean().row(d) - mean_.row(d)) / (back * shift);
+    }
+  }
 }
 
 const Eigen::MatrixXd& Optimizer::ask() {
@@ -266,8 +311,9 @@ void Optimizer::tell(const Eigen::Ref<const RowMatrixXd>& costs, double noise_fr
   if (is_cma(config_.algorithm)) {
     const double floor = config_.covariance_floor * config_.exploration;
     const double ceiling = config_.covariance_ceiling * config_.exploration;
-    // The KCCA variants keep joint 1 on vanilla PI^2 (Section 4.3, last paragraph).
-    for (int d = outer_ ? 1 : 0; d < D; ++d) {
+    // The paper's reading keeps joint 1 on vanilla PI^2 (Section 4.3, last paragraph); the
+    // default adapts it too, so that PI^2-CMA-KCCA with every gate closed is PI^2-CMA.
+    for (int d = outer_ && !config_.kcca.joint1_cma ? 1 : 0; d < D; ++d) {
       // Eq. (7) of exploration drawn from s Sigma is s times Eq. (7) of the unscaled one: the
       // covariance learns the shape, s the size (as CMA-ES divides by its step size). Flooring
       // at s floor and dividing by s floors the unscaled matrix at floor.
@@ -292,12 +338,17 @@ void Optimizer::tell(const Eigen::Ref<const RowMatrixXd>& costs, double noise_fr
   record.best_cost = std::numeric_limits<double>::infinity();
   record.mean_cost = 0.0;
   if (outer_) {
-    OuterLoopRecord outer = outer_->observe(noise_free_cost, mean_before_, samples_, update_);
+    OuterLoopRecord outer =
+        outer_->observe(noise_free_cost, mean_before_, samples_, update_, standardised_);
     record.mode = outer.mode;
     record.decline_rate = outer.decline_rate;
     record.correlations = std::move(outer.correlations);
     record.kcca_fallback = outer.fallback;
     record.note = std::move(outer.note);
+    record.null_levels = std::move(outer.null_levels);
+    record.gate_open = std::move(outer.gate_open);
+    record.shift_size = shift_size_;
+    record.shift_cosine = shift_cosine_;
   }
   for (int k = 0; k < K; ++k) {
     const double total = update_.cost_to_go()(k, 0);

@@ -106,6 +106,12 @@ struct IterationRecord {
   double decline_rate = std::numeric_limits<double>::quiet_NaN();  ///< T_r
   Eigen::VectorXd correlations;  ///< first canonical correlation per joint d >= 2
   bool kcca_fallback = false;    ///< a KCCA fit failed; independent exploration instead
+  Eigen::VectorXd null_levels;   ///< per joint d >= 2: the gate's null level (NaN: no gate)
+  Eigen::Matrix<bool, Eigen::Dynamic, 1> gate_open;  ///< per joint d >= 2: predictions used
+  /// Per joint d >= 2, of this iteration's predicted roll-outs (NaN if none): the RMS shift of
+  /// the exploration mean over the RMS exploration length, and the cosine between the average
+  /// shift and the way back to the mean the latest fit's samples were drawn around.
+  Eigen::VectorXd shift_size, shift_cosine;
   double exploration_scale = 1.0;  ///< s the next iteration explores with (step-size control)
   std::string note;
 };
@@ -154,6 +160,9 @@ class Optimizer {
   /// The random part of the samples, drawn from the exploration covariance: equal to noise()
   /// except for joints d >= 2 in the KCCA prediction mode, which explore around a prediction.
   const Eigen::MatrixXd& exploration() const { return exploration_; }
+  /// The KCCA outer loop's standardised deviations (s Sigma_d)^{-1/2} (sample - mean) of the
+  /// last ask(), as samples() (kcca_whiten only; empty otherwise).
+  const Eigen::MatrixXd& standardised() const { return standardised_; }
   /// The step size s (a factor of the variance) the next ask() explores with: the roll-outs are
   /// drawn from N(0, s Sigma_d). 1 unless step_size_control is on.
   double exploration_scale() const { return scale_; }
@@ -197,6 +206,12 @@ class Optimizer {
   std::optional<double> spare_normal_;
   Eigen::MatrixXd noise_, exploration_, samples_, correction_, new_covariance_, mean_before_;
   Eigen::VectorXd predicted_;
+  Eigen::MatrixXd shift_sum_;  // D x M: sum of the predicted shifts of one sample()
+  // The KCCA outer loop's standardised deviations (s Sigma_d)^{-1/2} (sample - mean), as
+  // samples_ (kcca whiten only), and one prediction's standardised shift.
+  Eigen::MatrixXd standardised_;
+  Eigen::VectorXd standard_shift_;
+  Eigen::VectorXd shift_squares_, shift_size_, shift_cosine_;
   RowMatrixXd costs_;
   Eigen::VectorXd normals_;
   bool asked_ = false;
