@@ -9,6 +9,7 @@
 #include <Eigen/SVD>
 
 #include <cmath>
+#include <optional>
 #include <random>
 #include <string>
 #include <tuple>
@@ -121,6 +122,40 @@ TEST(KccaKernels, EvaluateTheirFormulas) {
               std::exp(-5.3125 / (2.0 * 2.25)), 1e-15);
   EXPECT_EQ(pi2kcca::parse_kernel_type("polynomial"), KernelType::kPolynomial);
   EXPECT_THROW(pi2kcca::parse_kernel_type("gaussian"), std::invalid_argument);
+}
+
+// Kcca::fit takes its kernels and training matrices from resolve_with_matrix, which shares the
+// pairwise distances between the median heuristic and the RBF matrix: its results must be
+// resolve() and matrix() to the bit (EXPECT_EQ, no tolerance), for every kernel, with and
+// without repeated samples (zero distances, left out of the median) and an explicit width.
+TEST(KccaKernels, ResolveWithMatrixIsResolveAndMatrixToTheBit) {
+  std::mt19937 rng(17);
+  for (const int n : {2, 5, 10, 21, 50}) {
+    for (const bool repeated : {false, true}) {
+      RowMatrixXd samples = normal(n, 10, rng, 1.7);
+      if (repeated && n > 2) samples.row(n - 1) = samples.row(0);
+      for (const KernelType type : {KernelType::kRbf, KernelType::kLinear,
+                                    KernelType::kPolynomial}) {
+        for (const std::optional<double> width : {std::optional<double>(), std::optional(0.8)}) {
+          pi2kcca::KernelSpec spec;
+          spec.type = type;
+          spec.width = width;
+          const pi2kcca::Kernel kernel = pi2kcca::Kernel::resolve(spec, samples);
+          const auto [resolved, matrix] = pi2kcca::Kernel::resolve_with_matrix(spec, samples);
+          EXPECT_EQ(resolved.width(), kernel.width()) << "n = " << n;
+          ASSERT_EQ(matrix.rows(), n);
+          ASSERT_EQ(matrix.cols(), n);
+          const RowMatrixXd expected = kernel.matrix(samples, samples);
+          for (int i = 0; i < n; ++i)
+            for (int j = 0; j < n; ++j)
+              EXPECT_EQ(matrix(i, j), expected(i, j)) << "n = " << n << ", (" << i << ", " << j
+                                                      << ")";
+        }
+      }
+    }
+  }
+  EXPECT_THROW(pi2kcca::Kernel::resolve_with_matrix({}, RowMatrixXd::Ones(4, 2)),
+               std::invalid_argument);
 }
 
 TEST(Kcca, LinearKernelWithTinyRegularisationIsLinearCca) {

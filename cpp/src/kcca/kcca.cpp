@@ -34,10 +34,13 @@ void require_varied_rows(const Eigen::Ref<const RowMatrixXd>& samples, const cha
 Eigen::MatrixXd centred(const RowMatrixXd& k, Eigen::RowVectorXd& column_means, double& mean) {
   column_means = k.colwise().mean();
   mean = column_means.mean();
-  Eigen::MatrixXd c = k;
-  c.rowwise() -= column_means;
-  c.colwise() -= column_means.transpose();
-  c.array() += mean;
+  // One pass: c_ij = ((k_ij - m_j) - m_i) + mean, the operations (and their order) of
+  // c = k; c.rowwise() -= m; c.colwise() -= m^T; c.array() += mean, each rounded as there.
+  const Eigen::Index n = k.rows();
+  Eigen::MatrixXd c(n, n);
+  for (Eigen::Index j = 0; j < n; ++j)
+    for (Eigen::Index i = 0; i < n; ++i)
+      c(i, j) = ((k(i, j) - column_means[j]) - column_means[i]) + mean;
   return c;
 }
 
@@ -147,14 +150,17 @@ void Kcca::fit(const Eigen::Ref<const RowMatrixXd>& x, const Eigen::Ref<const Ro
   require_varied_rows(x, "X");
   require_varied_rows(y, "Y");
 
-  // Build the new model aside, so that a failure leaves this one as it was.
-  Kcca next(*this);
+  // Build the new model aside, so that a failure leaves this one as it was. It starts from
+  // this one's options and predictor only: fit sets every other member, so copying this
+  // model's fitted matrices (a refit in the outer loop has them) would be work thrown away.
+  Kcca next(Unfitted{}, *this);
   next.x_ = x;
   next.y_ = y;
-  next.kernel_x_ = Kernel::resolve(options_.kernel, x);
-  next.kernel_y_ = Kernel::resolve(options_.kernel, y);
-  const RowMatrixXd kx_raw = next.kernel_x_->matrix(x, x);
-  const RowMatrixXd ky_raw = next.kernel_y_->matrix(y, y);
+  // The kernels with their training matrices, matrix(x, x) and matrix(y, y) to the bit.
+  auto [kernel_x, kx_raw] = Kernel::resolve_with_matrix(options_.kernel, x);
+  auto [kernel_y, ky_raw] = Kernel::resolve_with_matrix(options_.kernel, y);
+  next.kernel_x_ = kernel_x;
+  next.kernel_y_ = kernel_y;
   if (!kx_raw.allFinite() || !ky_raw.allFinite())
     numerical_failure("a kernel matrix has non-finite entries (kernel ",
                       to_string(options_.kernel.type), "; a polynomial kernel may overflow)");

@@ -2,9 +2,29 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 namespace pi2kcca {
+
+namespace {
+
+// The median of the non-zero pairwise distances of n samples, in any order (the median of a
+// set does not depend on it); reorders `distances`.
+double median_of_distances(std::vector<double>& distances, Eigen::Index n,
+                           const std::string& name) {
+  require(!distances.empty(), "all ", n, " rows of ", name,
+          " are identical: the median heuristic (and KCCA) needs samples that differ");
+  // Duplicates are left out so that a few repeated samples cannot make the width zero.
+  const size_t mid = distances.size() / 2;
+  std::nth_element(distances.begin(), distances.begin() + mid, distances.end());
+  const double upper = distances[mid];
+  if (distances.size() % 2 == 1) return upper;
+  const double lower = *std::max_element(distances.begin(), distances.begin() + mid);
+  return 0.5 * (lower + upper);
+}
+
+}  // namespace
 
 KernelType parse_kernel_type(const std::string& name) {
   if (name == "linear") return KernelType::kLinear;
@@ -46,6 +66,45 @@ Kernel Kernel::resolve(const KernelSpec& spec, const Eigen::Ref<const RowMatrixX
   return Kernel(spec.type, median_pairwise_distance(samples), spec.degree, spec.offset);
 }
 
+std::pair<Kernel, RowMatrixXd> Kernel::resolve_with_matrix(
+    const KernelSpec& spec, const Eigen::Ref<const RowMatrixXd>& samples) {
+  if (spec.type != KernelType::kRbf) {
+    Kernel kernel = resolve(spec, samples);
+    RowMatrixXd k = kernel.matrix(samples, samples);
+    return {kernel, std::move(k)};
+  }
+  // Until the width is known, the strict upper triangle of k holds the squared distances
+  // |s_i - s_j|^2: the very sums that median_pairwise_distance takes the square root of and
+  // that operator() forms, (a - b).squaredNorm(). |s_j - s_i|^2 is |s_i - s_j|^2 to the bit
+  // (each difference only changes sign), so the matrix is symmetric to the bit as well.
+  const Eigen::Index n = samples.rows();
+  RowMatrixXd k(n, n);
+  for (Eigen::Index i = 0; i < n; ++i)
+    for (Eigen::Index j = i + 1; j < n; ++j)
+      k(i, j) = (samples.row(i) - samples.row(j)).squaredNorm();
+  double width = 0.0;
+  if (spec.width) {
+    width = *spec.width;
+  } else {
+    std::vector<double> distances;
+    distances.reserve(static_cast<size_t>(n * (n - 1) / 2));
+    for (Eigen::Index i = 0; i < n; ++i)
+      for (Eigen::Index j = i + 1; j < n; ++j) {
+        const double d = Eigen::numext::sqrt(k(i, j));  // as norm() takes it
+        if (d > 0.0) distances.push_back(d);
+      }
+    width = median_of_distances(distances, n, "samples");
+  }
+  const Kernel kernel(spec.type, width, spec.degree, spec.offset);
+  for (Eigen::Index i = 0; i < n; ++i) {
+    // The diagonal as matrix() computes it (exp(-0 / (2 width^2)), NaN if 1 / width^2 overflows).
+    k(i, i) = kernel(samples.row(i), samples.row(i));
+    for (Eigen::Index j = i + 1; j < n; ++j)
+      k(i, j) = k(j, i) = kernel.rbf_of_squared_distance(k(i, j));
+  }
+  return {kernel, std::move(k)};
+}
+
 RowMatrixXd Kernel::matrix(const Eigen::Ref<const RowMatrixXd>& a,
                            const Eigen::Ref<const RowMatrixXd>& b) const {
   require(a.cols() == b.cols(), "kernel arguments must have the same number of columns, got ",
@@ -72,15 +131,7 @@ double median_pairwise_distance(const Eigen::Ref<const RowMatrixXd>& samples,
       const double d = (samples.row(i) - samples.row(j)).norm();
       if (d > 0.0) distances.push_back(d);
     }
-  require(!distances.empty(), "all ", n, " rows of ", name,
-          " are identical: the median heuristic (and KCCA) needs samples that differ");
-  // Duplicates are left out so that a few repeated samples cannot make the width zero.
-  const size_t mid = distances.size() / 2;
-  std::nth_element(distances.begin(), distances.begin() + mid, distances.end());
-  const double upper = distances[mid];
-  if (distances.size() % 2 == 1) return upper;
-  const double lower = *std::max_element(distances.begin(), distances.begin() + mid);
-  return 0.5 * (lower + upper);
+  return median_of_distances(distances, n, name);
 }
 
 }  // namespace pi2kcca

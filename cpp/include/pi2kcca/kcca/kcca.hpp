@@ -112,6 +112,10 @@ class Kcca {
   const RowMatrixXd& y_train() const { return y_; }
 
  private:
+  struct Unfitted {};
+  // `model`'s options and predictor, nothing fitted: what fit builds the new model from.
+  Kcca(Unfitted, const Kcca& model) : options_(model.options_), predictor_(model.predictor_) {}
+
   void require_fitted(const char* what) const;
   RowMatrixXd coordinates(const Eigen::Ref<const RowMatrixXd>& samples, const RowMatrixXd& train,
                           const Kernel& kernel, const Eigen::RowVectorXd& column_means,

@@ -13,6 +13,7 @@
 #include <cmath>
 #include <optional>
 #include <string>
+#include <utility>
 
 #include "pi2kcca/common/checks.hpp"
 
@@ -44,6 +45,11 @@ class Kernel {
   /// The kernel of `spec` for these training samples (n x p): the RBF width, if unset, is the
   /// median heuristic on them.
   static Kernel resolve(const KernelSpec& spec, const Eigen::Ref<const RowMatrixXd>& samples);
+  /// resolve(spec, samples) and its training matrix matrix(samples, samples) (n x n) at once,
+  /// the same to the bit: the RBF kernel computes each pairwise squared distance once, for the
+  /// median heuristic and the matrix both, and fills the symmetric matrix from one triangle.
+  static std::pair<Kernel, RowMatrixXd> resolve_with_matrix(
+      const KernelSpec& spec, const Eigen::Ref<const RowMatrixXd>& samples);
 
   KernelType type() const { return type_; }
   /// RBF width; 0 for the other kernels.
@@ -60,7 +66,7 @@ class Kernel {
       case KernelType::kPolynomial:
         return std::pow(a.dot(b) + offset_, degree_);
       case KernelType::kRbf:
-        return std::exp(-(a - b).squaredNorm() * half_inverse_square_width_);
+        return rbf_of_squared_distance((a - b).squaredNorm());
     }
     return 0.0;  // unreachable
   }
@@ -70,6 +76,12 @@ class Kernel {
                      const Eigen::Ref<const RowMatrixXd>& b) const;
 
  private:
+  // The RBF kernel of two samples |a - b|^2 apart: the one expression operator() and
+  // resolve_with_matrix share, so that both give the same bits.
+  double rbf_of_squared_distance(double squared_distance) const {
+    return std::exp(-squared_distance * half_inverse_square_width_);
+  }
+
   KernelType type_;
   double width_;
   int degree_;
