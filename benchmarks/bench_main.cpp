@@ -60,8 +60,8 @@ struct ScaraTask {
   pi2kcca::ViaPointCost cost;
 };
 
-ScaraTask scara_task() {
-  const pi2kcca::TimeGrid grid(5.0, 0.01);
+ScaraTask scara_task(double dt = 0.01) {
+  const pi2kcca::TimeGrid grid(5.0, dt);
   Eigen::VectorXd start(3), goal(3), v1(3), v2(3);
   start << 0, 0, 0;
   goal << 0.7068, 1.1796, 0;
@@ -108,6 +108,55 @@ void bench_paper_runs(pi2kcca::Algorithm algorithm, double target_us) {
   const int n = static_cast<int>(times.size());
   report("  the same in 80-iteration runs (paper), per step",
          {times[n / 2], times[n / 4], times[(3 * n) / 4]}, target_us);
+}
+
+// Issue 13: a PI^2-CMA-KCCA step against a PI^2-CMA step in the paper's protocol (80-iteration
+// runs, seeds 0-4, per step), at N = 501, 2001 and 8001 steps (the same 5 s movement sampled
+// finer). The default outer loop fits at most 30 samples whatever N, so its ratio should stay
+// flat; the paper's reading fits N / 25 time-indexed samples (measured up to N = 2001: at
+// 8001 one of its runs takes minutes). Rounds interleave the variants, so that a noisy machine
+// slows all alike; the median round is shown.
+void bench_kcca_overhead(double target_ratio) {
+  pi2kcca::OptimizerConfig paper = step_config(pi2kcca::Algorithm::kPi2CmaKcca);
+  paper.kcca = pi2kcca::paper_reading();
+  for (double dt : {0.01, 0.0025, 0.000625}) {
+    const ScaraTask task = scara_task(dt);
+    const int n_steps = task.cost.n_steps();
+    struct Variant { const char* name; pi2kcca::OptimizerConfig config; std::vector<double> us; };
+    std::vector<Variant> variants{
+        {"pi2_cma", step_config(pi2kcca::Algorithm::kPi2Cma), {}},
+        {"pi2_cma_kcca (gated default)", step_config(pi2kcca::Algorithm::kPi2CmaKcca), {}}};
+    if (n_steps <= 2001) variants.push_back({"pi2_cma_kcca (paper's reading)", paper, {}});
+    const int rounds = n_steps <= 501 ? 7 : 3;
+    for (int r = 0; r < rounds; ++r)
+      for (Variant& v : variants) {
+        double total_us = 0.0;
+        for (std::uint64_t seed = 0; seed < 5; ++seed) {
+          pi2kcca::OptimizerConfig config = v.config;
+          config.seed = seed;
+          pi2kcca::Optimizer optimizer(task.dmp, task.cost, config);
+          const auto start = std::chrono::steady_clock::now();
+          for (int i = 0; i < 80; ++i) optimizer.step();
+          total_us += std::chrono::duration<double, std::micro>(
+                          std::chrono::steady_clock::now() - start).count();
+        }
+        v.us.push_back(total_us / 400.0);
+      }
+    std::vector<double> base = variants[0].us;
+    std::sort(base.begin(), base.end());
+    for (Variant& v : variants) {
+      std::vector<double> ratios;
+      for (int r = 0; r < rounds; ++r) ratios.push_back(v.us[r] / variants[0].us[r]);
+      std::sort(ratios.begin(), ratios.end());
+      std::sort(v.us.begin(), v.us.end());
+      std::printf("80-iteration runs N=%-5d %-32s %10.1f us/step  x pi2_cma %.2f", n_steps, v.name,
+                  v.us[rounds / 2], ratios[rounds / 2]);
+      if (&v != &variants[0] && std::string(v.name).find("gated") != std::string::npos)
+        std::printf("  target <= %.1f: %s", target_ratio,
+                    ratios[rounds / 2] <= target_ratio ? "met" : "MISSED");
+      std::printf("\n");
+    }
+  }
 }
 
 // The task-space cost against Eq. (17) on the Sawyer presets: the same K = 10, D = 6, M = 10,
@@ -185,6 +234,7 @@ int main() {
   bench_step(pi2kcca::Algorithm::kPi2Kcca, 0.0);
   bench_step(pi2kcca::Algorithm::kPi2CmaKcca, 0.0);
   bench_task_space_overhead(1.3);
+  bench_kcca_overhead(1.3);
   for (int n : {25, 50, 100, 500}) bench_kcca_fit(n);
   return 0;
 }

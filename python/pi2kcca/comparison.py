@@ -16,8 +16,13 @@ Protocol (the same for every algorithm, so that none is tuned in its favour):
    steps 1-3 the same way: K = 10 candidates per iteration, started at the demonstration's
    weights, their step size sigma0 = sqrt(exploration) tuned over the same five values.
 4. Ablations of the outer loop's options (PI^2-KCCA and PI^2-CMA-KCCA, at their tuned
-   exploration, 10 evaluation seeds): what the samples are, deviations or absolute weights,
-   the thresholds, the regularisation.
+   exploration, 10 evaluation seeds): the paper's reading, and the gated default without
+   each of its parts in turn, the thresholds, the regularisation.
+5. Controls of the outer loop (PI^2-KCCA and PI^2-CMA-KCCA, at their tuned exploration, the
+   task's 20 evaluation seeds): KCCA fitted on shuffled pairs (``kcca_control="shuffled"``)
+   and a constant offset that ignores joint 1 (``kcca_control="offset"``), beside the
+   algorithm itself and PI^2-CMA. The linear way to learn structure between the joints, one
+   full covariance over all D*M weights, is pycma's CMA-ES of ``--baselines``.
 
 Run: ``python -m pi2kcca.comparison --output docs/results.md`` (about a minute on 2 cores).
 """
@@ -46,16 +51,20 @@ SCALES = (0.1, 0.3, 1.0, 3.0, 10.0)
 TUNING_SEEDS, TUNING_BASE_SEED = 5, 1000
 ABLATION_REPEATS = 10
 ABLATIONS = {
-    "defaults (time_indexed, absolute)": {},
-    "time_indexed, deviations": {"kcca_deviations": True},
-    "elites, absolute": {"kcca_samples": "elites"},
-    "elites, deviations": {"kcca_samples": "elites", "kcca_deviations": True},
-    "buffer, absolute": {"kcca_samples": "buffer"},
-    "buffer, deviations": {"kcca_samples": "buffer", "kcca_deviations": True},
+    "defaults (gated)": {},
+    "the paper's reading": pi2kcca.kcca_paper_reading(),
+    "no gate": {"kcca_gate": False},
+    "no shrinking": {"kcca_shrink": False},
+    "every roll-out predicted": {"kcca_predicted_fraction": 1.0},
+    "raw deviations (no whitening)": {"kcca_whiten": False},
+    "every elite (kcca_best 0)": {"kcca_best": 0},
+    "joint 1 on PI^2": {"kcca_joint1_cma": False},
     "T_max 0.02, T_min 0.005": {"kcca_t_max": 0.02, "kcca_t_min": 0.005},
-    "T_max 0.1, T_min 0.02": {"kcca_t_max": 0.1, "kcca_t_min": 0.02},
-    "regularisation 0.03": {"kcca_regularisation": 0.03},
     "regularisation 0.3": {"kcca_regularisation": 0.3},
+}
+CONTROLS = {
+    "KCCA on shuffled pairs": {"kcca_control": "shuffled"},
+    "constant offset": {"kcca_control": "offset"},
 }
 
 
@@ -114,7 +123,7 @@ def _quartiles(values):
 def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print,
             ablations=True):
     sources = [resolve_task(t) for t in tasks]
-    out = {"tuning": {}, "evaluation": {}, "ablation": {}, "coupling": {}}
+    out = {"tuning": {}, "evaluation": {}, "ablation": {}, "coupling": {}, "control": {}}
     for source in sources:
         task = task_of(source)
         out["coupling"][source.name] = coupling(task)
@@ -158,6 +167,17 @@ def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print
             for name in ABLATIONS:
                 finals = [next(results)[0] for _ in range(ABLATION_REPEATS)]
                 out["ablation"][(source.name, a, name)] = _quartiles(finals)
+        # 5: controls, on the evaluation seeds.
+        specs = [_spec(source, a, r, 0, its, {"exploration": chosen[a], **options})
+                 for a in kcca for options in CONTROLS.values() for r in range(reps)]
+        results = iter(_run_all(specs, workers))
+        for a in kcca:
+            for name in CONTROLS:
+                finals, _, at_end, rollouts, _, _ = zip(*[next(results) for _ in range(reps)])
+                out["control"][(source.name, a, name)] = {
+                    "final": _quartiles(finals), "successes": sum(at_end), "repeats": reps,
+                    "reached": sum(n is not None for n in rollouts),
+                    "median_rollouts": median_rollouts_to_success(rollouts)}
         log(f"{source.name}: done")
     return sources, out
 
@@ -275,6 +295,32 @@ def render(sources, algorithms, out, seconds, command):
                     q1, med, q3 = out["ablation"][(name, a, option)]
                     cells.append(f"{med:.3g} [{q1:.3g}, {q3:.3g}]")
                 lines.append(f"| {option} | " + " | ".join(cells) + " |")
+        if kcca and (name, kcca[0], next(iter(CONTROLS))) in out["control"]:
+            lines += ["", "Controls of the outer loop (the task's evaluation seeds, tuned "
+                      "exploration; ratios to PI2-CMA's median; roll-outs to success: median, "
+                      "a repeat that never succeeded counts as infinite):", "",
+                      "| variant | final cost: median [q1, q3] | x PI2-CMA | success | "
+                      "median roll-outs to success | x PI2-CMA |", "|---|---|---:|---:|---:|---:|"]
+            reference = out["evaluation"].get((name, "pi2_cma"))
+            rows = []
+            for a in kcca:
+                rows.append((label[a], out["evaluation"][(name, a)]))
+                rows += [(f"{label[a]}, {c}", out["control"][(name, a, c)]) for c in CONTROLS]
+            if "cma_es" in algorithms:
+                rows.append((label["cma_es"] + ", one full covariance",
+                             out["evaluation"][(name, "cma_es")]))
+            for row, e in rows:
+                q1, med, q3 = e["final"]
+                n = e["median_rollouts"]
+                ratio = ratio_n = "-"
+                if reference is not None:
+                    ratio = f"{med / reference['final'][1]:.2f}"
+                    m = reference["median_rollouts"]
+                    if n is not None and m is not None:
+                        ratio_n = f"{n / m:.2f}"
+                lines.append(f"| {row} | {med:.3g} [{q1:.3g}, {q3:.3g}] | {ratio} | "
+                             f"{e['successes']}/{e['repeats']} | "
+                             f"{f'{n:g}' if n is not None else 'not reached'} | {ratio_n} |")
         lines.append("")
     return "\n".join(lines) + "\n"
 

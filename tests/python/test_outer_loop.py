@@ -211,3 +211,21 @@ def test_every_sample_choice_learns_the_scara_task(samples, deviations):
     h = opt.history
     assert "predict" in h["mode"] and "record" in h["mode"]
     assert opt.evaluate_mean() < 0.5 * h["noise_free_cost"][0]
+
+
+def test_the_comparison_runs_the_controls_on_the_evaluation_seeds(monkeypatch):
+    from pi2kcca import comparison
+
+    monkeypatch.setattr(comparison, "ABLATION_REPEATS", 1)
+    algorithms = ["pi2_cma", "pi2_cma_kcca"]
+    sources, out = comparison.compare(["scara-one-via-task"], algorithms, workers=1, repeats=2,
+                                      iterations=4, log=lambda m: None)
+    for control in comparison.CONTROLS:
+        e = out["control"][("scara-one-via-task", "pi2_cma_kcca", control)]
+        assert e["repeats"] == 2 and len(e["final"]) == 3
+    # The paper's reading is one of the ablations, run with its own options.
+    assert ("scara-one-via-task", "pi2_cma_kcca", "the paper's reading") in out["ablation"]
+    text = comparison.render(sources, algorithms, out, 1.0, "test")
+    assert "Controls of the outer loop" in text
+    assert "| PI2-CMA-KCCA, KCCA on shuffled pairs |" in text
+    assert "| PI2-CMA-KCCA, constant offset |" in text
