@@ -10,6 +10,8 @@ that imports it (a notebook keeps its own).
   panel per joint, via points marked (Figures 3, 5 and 7);
 - ``end_effector_paths``: the tip's path in Cartesian space (planar for a planar task such as
   the SCARA's, 3-D otherwise) with the start, via and end points;
+- ``outer_loop_diagnostics``: the KCCA outer loop per iteration (correlation against the gate's
+  null level, gates open, size and direction of the predicted shifts);
 - ``animate`` (from ``pi2kcca.animation``): the arm following a movement, as GIF or MP4.
 """
 
@@ -253,4 +255,58 @@ def single_learning_curve(noise_free: Sequence[float], best: Sequence[float] | N
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=9)
     ax.set_title(title, fontsize=11)
+    _save(fig, path)
+
+
+def outer_loop_diagnostics(statistics: Mapping[str, Mapping[str, np.ndarray]],
+                           path: str | os.PathLike, title: str) -> None:
+    """The KCCA outer loop of one task over the iterations, per algorithm (the
+    ``report.outer_loop_statistics`` of its runs, by algorithm), in four panels: the median
+    first canonical correlation rho_1 of the latest fit beside the gate's null level (both
+    averaged over the joints d >= 2), the share of gates open, and, at the iterations that
+    predicted, the median shift size and shift cosine."""
+    # Fixed margins rather than the constrained layout of the other figures: laying out four
+    # panels took half of the 1.4 s this figure took to draw (0.6 s without).
+    fig = Figure(figsize=(11.0, 7.0))
+    fig.subplots_adjust(left=0.075, right=0.985, bottom=0.14, top=0.9, wspace=0.22,
+                        hspace=0.28)
+    axes = fig.subplots(2, 2, sharex=True)
+    (rho_ax, gate_ax), (size_ax, cosine_ax) = axes
+    order = [a for a in ALGORITHMS if a in statistics] + [
+        a for a in statistics if a not in ALGORITHMS]
+    handles = []
+    for i, algorithm in enumerate(order):
+        s = statistics[algorithm]
+        colour = _colour(algorithm, i)
+        x = np.arange(len(s["correlation"]))
+        rho_ax.plot(x, s["correlation"], color=colour, linewidth=1.8)
+        rho_ax.plot(x, s["null_level"], color=colour, linewidth=1.2, linestyle="--")
+        gate_ax.plot(x, 100 * s["gate_open"], color=colour, linewidth=1.8)
+        # Predictions can be sparse (a few iterations of a few runs): markers show single ones.
+        size_ax.plot(x, s["shift_size"], color=colour, linewidth=1.2, marker="o", markersize=3)
+        cosine_ax.plot(x, s["shift_cosine"], color=colour, linewidth=1.2, marker="o",
+                       markersize=3)
+        handles.append(Line2D([], [], color=colour, linewidth=1.8, label=_label(algorithm)))
+    handles += [Line2D([], [], color="black", linewidth=1.8, label="rho_1 of the latest fit"),
+                Line2D([], [], color="black", linewidth=1.2, linestyle="--",
+                       label="gate's null level (none without a gate)")]
+    rho_ax.set_ylabel("rho_1 (median of runs, mean of joints)")
+    rho_ax.set_title("first canonical correlation and its null level", fontsize=10)
+    gate_ax.set_ylabel("gates open (% of runs x joints)")
+    gate_ax.set_ylim(-3, 103)
+    gate_ax.set_title("joints whose predictions are used", fontsize=10)
+    size_ax.set_ylabel("shift / exploration length (median)")
+    size_ax.set_title("size of the predicted shift of the exploration mean", fontsize=10)
+    cosine_ax.set_ylabel("cosine (median)")
+    cosine_ax.set_ylim(-1.05, 1.05)
+    cosine_ax.axhline(0.0, color="black", linewidth=0.6)
+    cosine_ax.set_title("shift against the way back to the fit's mean (1: pulls it back)",
+                        fontsize=10)
+    for ax in axes.flat:
+        ax.grid(True, alpha=0.35)
+    for ax in axes[1]:
+        ax.set_xlabel("iteration")
+    fig.legend(handles=handles, loc="lower center", ncol=len(handles), fontsize=9,
+               frameon=False)
+    fig.suptitle(title, fontsize=11)
     _save(fig, path)

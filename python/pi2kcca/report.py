@@ -91,7 +91,8 @@ def figure_paths(task: str) -> dict[str, str]:
     return {"learning_curves": f"figures/{task}-learning-curves.png",
             "joints": f"figures/{task}-joints.png",
             "end_effector": f"figures/{task}-end-effector.png",
-            "animation": f"figures/{task}-animation.gif"}
+            "animation": f"figures/{task}-animation.gif",
+            "outer_loop": f"figures/{task}-outer-loop.png"}
 
 
 # The report's animations: 10 frames per second of the movement (31 for the Sawyer's 3 s, 51
@@ -146,6 +147,12 @@ def _figure_jobs(results: dict[str, Any], output: Path) -> list[tuple[str, dict[
             "title": f"{name}: learning curves{cf('learning_figure')}",
             "subtitle": f"noise-free cost of the mean after each iteration, {repeats} repeats "
                         "per algorithm"}))
+        statistics = outer_loop_statistics_of_task(results, name)
+        if statistics:
+            jobs.append(("outer_loop", {
+                "path": output / files["outer_loop"], "statistics": statistics,
+                "title": f"{name}: the KCCA outer loop per iteration, {repeats} repeats per "
+                         "algorithm"}))
     return jobs
 
 
@@ -155,6 +162,9 @@ def _draw(job: tuple[str, dict[str, Any]]) -> Path:
     kind, args = job[0], dict(job[1])
     if kind == "learning_curves":
         plotting.learning_curves(args["curves"], args["path"], args["title"], args["subtitle"])
+        return args["path"]
+    if kind == "outer_loop":
+        plotting.outer_loop_diagnostics(args["statistics"], args["path"], args["title"])
         return args["path"]
     task = task_of(TaskSource(*args["source"]))
     if kind == "animation":
@@ -175,20 +185,23 @@ def _draw(job: tuple[str, dict[str, Any]]) -> Path:
 def _drawing_time(job: tuple[str, dict[str, Any]]) -> float:
     """About how long a figure takes to draw, in seconds on the project's 2-core machine
     (measured): 0.2 s per panel of the joint trajectories, 0.7 s for the learning curves,
-    0.5 s for the end-effector path, 1 s for the animation."""
+    0.5 s for the end-effector path, 1 s for the animation, 0.6 s for the outer loop's."""
     kind, args = job
     if kind == "animation":
         return 1.0
     if kind == "joints":
         weights = next(iter(args["weights"].values()), [])  # D x M: one panel per joint
         return 0.2 * len(weights)
+    if kind == "outer_loop":
+        return 0.6
     return 0.7 if kind == "learning_curves" else 0.5
 
 
 @contextlib.contextmanager
 def drawing_figures(results: dict[str, Any], output: str | os.PathLike, workers: int = 1):
-    """Starts drawing the figures of every task (three PNGs, pi2kcca.plotting, and its
-    animation, pi2kcca.animation) in up to
+    """Starts drawing the figures of every task (three PNGs, pi2kcca.plotting, a fourth of
+    the KCCA outer loop if the task has a KCCA algorithm, and its animation,
+    pi2kcca.animation) in up to
     ``workers`` processes (matplotlib is single-threaded and the figures are independent), and
     yields a function that waits for them and returns their paths, so that the caller can
     write other files meanwhile. With one worker they are drawn when that function is called.
@@ -415,6 +428,7 @@ def task_section(results: dict[str, Any], name: str) -> list[str]:
               f"{best['repeat']}), the arm drawn from its forward kinematics: grey, the "
               "demonstration; red crosses, the via points; orange, the tool's trail; "
               f"{REPORT_FPS:g} frames per second of the movement.*", ""]
+    lines += outer_loop_section(results, name)
     return lines
 
 
@@ -542,6 +556,178 @@ def report_markdown(results: dict[str, Any], command: str | None = None) -> str:
               "movement (`trajectory.csv`, `trajectory.json`: joint names, time stamps, "
               "positions, velocities, accelerations).", ""]
     return "\n".join(lines)
+
+
+# --- the KCCA outer loop's diagnostics (issue 13) -------------------------------------------
+
+KCCA_ALGORITHMS = ("pi2_kcca", "pi2_cma_kcca")
+_DIAGNOSTIC_KEYS = ("correlations", "null_levels", "gate_open", "shift_size", "shift_cosine",
+                    "mode")
+
+
+def _per_joint(history: dict[str, Any], key: str, rows: int, joints: int) -> np.ndarray:
+    # JSON stores NaN as null (files.to_jsonable); float() of a list with None gives NaN.
+    values = np.array(history[key], dtype=float)
+    return values.reshape(rows, joints) if values.size else np.full((rows, joints), np.nan)
+
+
+def _median(values: np.ndarray, axis: int | None = None) -> np.ndarray:
+    """The median of the finite values (along ``axis``), NaN where there are none (without
+    numpy's all-NaN warning)."""
+    values = np.asarray(values, dtype=float)
+    if axis is None:
+        finite = values[np.isfinite(values)]
+        return np.asarray(np.median(finite) if finite.size else np.nan)
+    moved = np.moveaxis(values, axis, -1)
+    out = np.full(moved.shape[:-1], np.nan)
+    for index in np.ndindex(out.shape):
+        out[index] = _median(moved[index])
+    return out
+
+
+def _share(flags: np.ndarray, counted: np.ndarray, axis: int | tuple[int, ...] | None = None):
+    """The share of True among the ``counted`` entries of ``flags``, NaN where none count."""
+    n = np.sum(counted, axis=axis)
+    k = np.sum(flags & counted, axis=axis)
+    return np.where(n > 0, k / np.maximum(n, 1), np.nan)
+
+
+def outer_loop_statistics(histories: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The KCCA outer loop's diagnostics over the runs of one task and algorithm, from their
+    histories (Optimizer.history, as a run record stores it): None if a history lacks one of
+    the keys (a run recorded before they existed).
+
+    Per iteration p (arrays of the longest run's length, NaN where nothing counts):
+    ``correlation`` and ``null_level``, the median over the runs of rho_1 of the latest fit and
+    of the gate's null level, each averaged over the joints d >= 2; ``gate_open``, the share
+    of gates open among the runs x joints with a fit; ``shift_size`` and ``shift_cosine``, the
+    median over the runs x joints whose iteration p predicted.
+
+    Over all record iterations (the rows whose mode is "record": a fit was made there) of all
+    runs: ``fits``, their number; ``gate_share`` (overall) and ``gate_share_per_joint``, the
+    share of their gates that opened; ``gated``, whether any fit had a null level (False with
+    the paper's reading, whose gate is always open); ``margin``, the median of rho_1 minus the
+    null level over fits x joints (NaN without a gate). Over the iterations that predicted
+    (some shift_size finite): ``predicted``, their number; ``median_shift_size`` and
+    ``median_shift_cosine`` over their runs x joints."""
+    runs = []
+    for history in histories:
+        if any(key not in history for key in _DIAGNOSTIC_KEYS):
+            return None
+        rows = len(history["mode"])
+        if rows == 0:
+            continue
+        joints = max(1, np.array(history["correlations"], dtype=float).size // rows)
+        runs.append({key: _per_joint(history, key, rows, joints)
+                     for key in ("correlations", "null_levels", "shift_size", "shift_cosine")}
+                    | {"gate_open": np.array(history["gate_open"], dtype=bool
+                                             ).reshape(rows, joints),
+                       "record": np.array([m == "record" for m in history["mode"]])})
+    if not runs:
+        return None
+    length = max(len(r["record"]) for r in runs)
+    joints = runs[0]["correlations"].shape[1]
+
+    def padded(key: str, fill: Any) -> np.ndarray:  # runs x iterations x joints
+        out = np.full((len(runs), length, joints), fill,
+                      dtype=bool if key == "gate_open" else float)
+        for i, r in enumerate(runs):
+            out[i, :len(r[key])] = r[key]
+        return out
+
+    rho, null = padded("correlations", np.nan), padded("null_levels", np.nan)
+    gate = padded("gate_open", False)
+    size, cosine = padded("shift_size", np.nan), padded("shift_cosine", np.nan)
+    record = np.zeros((len(runs), length), dtype=bool)
+    for i, r in enumerate(runs):
+        record[i, :len(r["record"])] = r["record"]
+
+    def joint_mean(values: np.ndarray) -> np.ndarray:  # runs x iterations, NaN if no joint
+        finite = np.isfinite(values)
+        n = finite.sum(axis=2)
+        return np.where(n > 0, np.where(finite, values, 0.0).sum(axis=2) / np.maximum(n, 1),
+                        np.nan)
+
+    fitted = np.isfinite(rho)
+    at_fits = np.broadcast_to(record[:, :, None], rho.shape) & fitted
+    predicted = np.isfinite(size).any(axis=2)
+    return {
+        "correlation": _median(joint_mean(rho), axis=0),
+        "null_level": _median(joint_mean(null), axis=0),
+        "gate_open": _share(gate, fitted, axis=(0, 2)),
+        "shift_size": _median(np.moveaxis(size, 1, 0).reshape(length, -1), axis=1),
+        "shift_cosine": _median(np.moveaxis(cosine, 1, 0).reshape(length, -1), axis=1),
+        "fits": int(record.sum()),
+        "gate_share": float(_share(gate, at_fits)),
+        "gate_share_per_joint": _share(gate, at_fits, axis=(0, 1)),
+        "gated": bool(np.isfinite(null[at_fits]).any()),
+        "margin": float(_median((rho - null)[at_fits])),
+        "predicted": int(predicted.sum()),
+        "median_shift_size": float(_median(size)),
+        "median_shift_cosine": float(_median(cosine)),
+    }
+
+
+def outer_loop_statistics_of_task(results: dict[str, Any], name: str
+                                  ) -> dict[str, dict[str, Any]] | None:
+    """outer_loop_statistics per KCCA algorithm of a task (None if it has none, or if a run
+    was recorded without the diagnostics)."""
+    out = {}
+    for a in results["plan"]["algorithms"]:
+        if a in KCCA_ALGORITHMS:
+            statistics = outer_loop_statistics([r.get("history", {})
+                                                for r in runs_of(results, name, a)])
+            if statistics is None:
+                return None
+            out[a] = statistics
+    return out or None
+
+
+def _fixed(x: float, digits: int = 2) -> str:
+    return f"{x:.{digits}f}" if np.isfinite(x) else "n/a"
+
+
+def outer_loop_section(results: dict[str, Any], name: str) -> list[str]:
+    """report.md's figure, paragraph and table of the KCCA outer loop of a task (nothing for a
+    task without a KCCA algorithm; a note for runs recorded without the diagnostics)."""
+    if not any(a in KCCA_ALGORITHMS for a in results["plan"]["algorithms"]):
+        return []
+    statistics = outer_loop_statistics_of_task(results, name)
+    if statistics is None:
+        return ["*The KCCA outer loop's diagnostics are not shown: these runs were recorded "
+                "before the history held them (`null_levels`, `gate_open`, `shift_size`, "
+                "`shift_cosine`).*", ""]
+    joints = results["tasks"][name]["joint_names"][1:]
+    lines = [f"![{name}: the KCCA outer loop]({figure_paths(name)['outer_loop']})", "",
+             "*The KCCA outer loop (docs/algorithms.md, \"The outer loop\"). In record mode "
+             "each iteration fits KCCA between joint 1 and each joint d ≥ 2; rho_1 is the "
+             "fit's first canonical correlation and the null level the 0.95 quantile of rho_1 "
+             "between independent samples of the same size, dimensions, kernel and "
+             "regularisation. A gate is open (joint d's predictions are used) when rho_1 stands "
+             "above its null level; the paper's reading has no gate (always open). In "
+             "prediction mode the shift size is the RMS shift of the predicted roll-outs' "
+             "exploration mean over the RMS exploration length, and the shift cosine the cosine "
+             "between the average shift and the way back to the mean at the latest fit (near "
+             "1: the prediction pulls the mean back to where the patterns were recorded). The "
+             "figure: medians over the repeats (rho_1 and its level averaged over the joints). "
+             "The table: over every record iteration (fit) of every repeat, the share of gates "
+             "that opened and the median rho_1 minus its null level; over every iteration that "
+             "predicted, the median shift size and cosine.*", "",
+             "| algorithm | fits | gates open | per joint | median rho_1 - null level | "
+             "predicting iterations | median shift size | median shift cosine |",
+             "|---|---:|---:|---|---:|---:|---:|---:|"]
+    for a, s in statistics.items():
+        if s["fits"] == 0:
+            gates, per_joint = "no fit", "—"
+        else:
+            gates = percent(s["gate_share"]) + ("" if s["gated"] else " (no gate)")
+            per_joint = ", ".join(f"{j} {percent(v) if np.isfinite(v) else 'n/a'}"
+                                  for j, v in zip(joints, s["gate_share_per_joint"]))
+        margin = _fixed(s["margin"], 3) if s["gated"] else "no gate"
+        lines.append(f"| {MD_LABELS.get(a, a)} | {s['fits']} | {gates} | {per_joint} | "
+                     f"{margin} | {s['predicted']} | {_fixed(s['median_shift_size'])} | "
+                     f"{_fixed(s['median_shift_cosine'])} |")
+    return lines + [""]
 
 
 # --- the simulation (reproduce --simulate, docs/simulation.md) ------------------------------

@@ -74,7 +74,7 @@ def test_reproduce_writes_every_promised_file(small):
     for name in ("results.json", "report.md", "summary.csv", "runs.csv", "learning_curves.csv"):
         assert (output / name).stat().st_size > 0, name
     for task in TASKS:
-        for figure in ("learning-curves", "joints", "end-effector"):
+        for figure in ("learning-curves", "joints", "end-effector", "outer-loop"):
             width, height = png_size(output / "figures" / f"{task}-{figure}.png")
             assert width >= 600 and height >= 400
             assert (output / "figures" / f"{task}-{figure}.png").stat().st_size > 20_000
@@ -190,7 +190,7 @@ def test_report_shows_tables_2_to_5_beside_the_paper(small):
     for task in TASKS:
         verdict = results["summary"][task]["ordering_reproduced_best"]
         assert ("**reproduced**" if verdict else "**not reproduced**") in report
-        for figure in ("learning-curves", "joints", "end-effector"):
+        for figure in ("learning-curves", "joints", "end-effector", "outer-loop"):
             assert f"](figures/{task}-{figure}.png)" in report
 
 
@@ -239,7 +239,9 @@ def test_one_and_two_workers_give_identical_results(small, tmp_path):
     # turn. The files are the same bytes.
     drawn = [*(small[0] / "figures").glob("*.png"), *(small[0] / "learned").rglob("*.*"),
              *small[0].glob("*.csv")]
-    assert len(drawn) == 3 * len(TASKS) + 3 * len(TASKS) * len(ALGORITHMS) + 3
+    # 4 figures per task (the outer loop's: every task has a KCCA algorithm), 3 files per
+    # learned policy, 3 CSVs.
+    assert len(drawn) == 4 * len(TASKS) + 3 * len(TASKS) * len(ALGORITHMS) + 3
     for path in drawn:
         assert (tmp_path / path.relative_to(small[0])).read_bytes() == path.read_bytes(), path
 
