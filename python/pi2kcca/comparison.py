@@ -233,6 +233,18 @@ def render(sources, algorithms, out, seconds, command):
                      / out["evaluation"][(name, "sep_cma_es")]["final"][1])
             line += (f" Best of the library ({label[best_ours]}) against separable CMA-ES: "
                      f"{ratio:.2f}x its median final cost.")
+        for a in [a for a in kcca if (name, a, next(iter(CONTROLS))) in out["control"]]:
+            if "pi2_cma" not in algorithms:
+                break
+            base = out["evaluation"][(name, "pi2_cma")]["final"][1]
+            own = out["evaluation"][(name, a)]["final"][1] / base
+            controls = {c: out["control"][(name, a, c)]["final"][1] / base for c in CONTROLS}
+            line += (f" {label[a]} against PI2-CMA: {own:.2f}x its median final cost; its "
+                     "controls: " + ", ".join(f"{c} {v:.2f}x" for c, v in controls.items()))
+            # What KCCA's learned relation adds is the difference to the better control.
+            line += ("; the learned relation adds no gain over its controls."
+                     if own >= 0.95 * min(controls.values()) else
+                     "; better than both controls by more than 5%.")
         if edge:
             line += (" Tuned at the edge of the grid (the grid may be too narrow): "
                      + ", ".join(edge) + ".")

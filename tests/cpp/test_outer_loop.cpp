@@ -79,6 +79,21 @@ KccaOuterLoop predicting_loop(const OuterLoopSettings& settings, const Iteration
   return loop;
 }
 
+// Two joints, one via point: a small task for whole optimiser runs.
+struct ViaTask {
+  pi2kcca::Dmp dmp;
+  pi2kcca::ViaPointCost cost;
+};
+
+ViaTask via_task() {
+  const pi2kcca::TimeGrid grid(2.0, 0.01);
+  Eigen::VectorXd start = Eigen::VectorXd::Zero(2), goal(2), via(2);
+  goal << 1.0, 0.5;
+  via << 0.2, 0.6;
+  return {pi2kcca::fit_dmp(pi2kcca::minimum_jerk(start, goal, grid)),
+          pi2kcca::ViaPointCost(grid, goal, {{0.8, via}})};
+}
+
 // Every roll-out's raw deviation (the standardised ones are tested through the optimiser).
 OuterLoopSettings elite_settings() {
   OuterLoopSettings s;
@@ -201,12 +216,9 @@ TEST(KccaGate, ControlsDoWhatTheySay) {
 // joint 2 noise differs from its random part), the others independently; PI^2-CMA-KCCA adapts
 // joint 1's covariance unless joint1_cma is off (the paper's Section 4.3).
 TEST(KccaGate, PredictedShareAndJointOneCovarianceInTheOptimizer) {
-  const pi2kcca::TimeGrid grid(2.0, 0.01);
-  Eigen::VectorXd start = Eigen::VectorXd::Zero(2), goal(2), via(2);
-  goal << 1.0, 0.5;
-  via << 0.2, 0.6;
-  const pi2kcca::Dmp dmp = pi2kcca::fit_dmp(pi2kcca::minimum_jerk(start, goal, grid));
-  const pi2kcca::ViaPointCost cost(grid, goal, {{0.8, via}});
+  const ViaTask task = via_task();
+  const pi2kcca::Dmp& dmp = task.dmp;
+  const pi2kcca::ViaPointCost& cost = task.cost;
   OptimizerConfig c;
   c.algorithm = Algorithm::kPi2CmaKcca;
   c.exploration = 300.0;
@@ -251,12 +263,9 @@ TEST(KccaGate, PredictedShareAndJointOneCovarianceInTheOptimizer) {
 // (sample - mean) with the covariance it was drawn from, predicted or not, and a fit on the
 // best roll-outs (kcca best) sees exactly those of its iteration's best.
 TEST(KccaGate, FitsSeeTheStandardisedDeviationsOfTheBestRollouts) {
-  const pi2kcca::TimeGrid grid(2.0, 0.01);
-  Eigen::VectorXd start = Eigen::VectorXd::Zero(2), goal(2), via(2);
-  goal << 1.0, 0.5;
-  via << 0.2, 0.6;
-  const pi2kcca::Dmp dmp = pi2kcca::fit_dmp(pi2kcca::minimum_jerk(start, goal, grid));
-  const pi2kcca::ViaPointCost cost(grid, goal, {{0.8, via}});
+  const ViaTask task = via_task();
+  const pi2kcca::Dmp& dmp = task.dmp;
+  const pi2kcca::ViaPointCost& cost = task.cost;
   OptimizerConfig c;
   c.algorithm = Algorithm::kPi2CmaKcca;
   c.exploration = 300.0;

@@ -120,12 +120,16 @@ def test_kcca_components_beyond_the_samples_are_refused(task, tmp_path):
     out = cli("run", "scara-two-via", "--algorithm", "pi2_cma_kcca", "--kcca-components",
               "100000", "--iterations", "1", "--output", str(tmp_path))
     assert ("kcca_components = 100000 needs at least 100001 samples per KCCA fit, but the "
+            "outer loop fits on at most 30: 10 iterations x 3 elites") in one_line_error(out)
+    out = cli("run", "scara-two-via", "--algorithm", "pi2_cma_kcca", "--kcca-components",
+              "100000", "--iterations", "1", "--paper-reading", "--output", str(tmp_path))
+    assert ("kcca_components = 100000 needs at least 100001 samples per KCCA fit, but the "
             "outer loop fits on at most 21: every 25th of 501 steps") in one_line_error(out)
     with pytest.raises(ValueError, match="kcca_samples = 'elites'.*use at most 9"):
         pi2kcca.Optimizer(task.dmp, task.cost, algorithm="pi2_kcca", kcca_samples="elites",
-                          kcca_components=10)
+                          kcca_best=0, kcca_components=10)
     optimizer = pi2kcca.Optimizer(task.dmp, task.cost, algorithm="pi2_kcca",
-                                  kcca_samples="elites", kcca_components=9)
+                                  kcca_samples="elites", kcca_best=0, kcca_components=9)
     optimizer.run(3)
 
 
