@@ -74,12 +74,31 @@ def _spec(source, algorithm, repeat, base_seed, iterations, options):
                    tuple(sorted(options.items())), ())
 
 
+def _gate_figures(history):
+    """The outer loop's fits of one run (record iterations, per joint d >= 2): how many, how
+    many opened their gate, and rho_1 minus its null level of each (NaN without a gate)."""
+    if "gate_open" not in history:
+        return 0, 0, []
+    fits = opened = 0
+    margins = []
+    for p, mode in enumerate(history["mode"]):
+        if mode != "record" or history["kcca_fallback"][p]:
+            continue
+        for rho, level, gate in zip(history["correlations"][p], history["null_levels"][p],
+                                    history["gate_open"][p]):
+            fits += 1
+            opened += bool(gate)
+            if rho is not None and level is not None:
+                margins.append(float(rho) - float(level))
+    return fits, opened, margins
+
+
 def _final(spec):
     record = (execute_baseline_run if spec.algorithm in BASELINES else execute_run)(spec)
     success = record["success"]
     return (record["final_cost"], record["decline_rate"], bool(success["at_end"]),
             success["rollouts_to_success"], max(record["via_errors_mm"], default=0.0),
-            record["end_error_mm"])
+            record["end_error_mm"], _gate_figures(record.get("history", {})))
 
 
 def _run_all(specs, workers):
@@ -148,7 +167,7 @@ def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print
                  for a in algorithms for r in range(reps)]
         results = iter(_run_all(specs, workers))
         for a in algorithms:
-            finals, declines, at_end, rollouts, via, end = zip(
+            finals, declines, at_end, rollouts, via, end, gates = zip(
                 *[next(results) for _ in range(reps)])
             out["evaluation"][(source.name, a)] = {
                 "exploration": chosen[a], "final": _quartiles(finals), "best": min(finals),
@@ -157,7 +176,10 @@ def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print
                 "reached": sum(n is not None for n in rollouts),
                 "median_rollouts": median_rollouts_to_success(rollouts),
                 "median_via_mm": float(np.median(via)),
-                "median_end_mm": float(np.median(end))}
+                "median_end_mm": float(np.median(end)),
+                "fits": sum(g[0] for g in gates), "gates_opened": sum(g[1] for g in gates),
+                "median_margin": (float(np.median(sum((g[2] for g in gates), [])))
+                                  if any(g[2] for g in gates) else None)}
         # 4: ablations of the outer loop.
         kcca = [a for a in algorithms if "kcca" in a and ablations]
         specs = [_spec(source, a, r, 0, its, {"exploration": chosen[a], **options})
@@ -173,11 +195,15 @@ def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print
         results = iter(_run_all(specs, workers))
         for a in kcca:
             for name in CONTROLS:
-                finals, _, at_end, rollouts, _, _ = zip(*[next(results) for _ in range(reps)])
+                finals, _, at_end, rollouts, _, _, gates = zip(
+                    *[next(results) for _ in range(reps)])
                 out["control"][(source.name, a, name)] = {
                     "final": _quartiles(finals), "successes": sum(at_end), "repeats": reps,
                     "reached": sum(n is not None for n in rollouts),
-                    "median_rollouts": median_rollouts_to_success(rollouts)}
+                    "median_rollouts": median_rollouts_to_success(rollouts),
+                    "fits": sum(g[0] for g in gates), "gates_opened": sum(g[1] for g in gates),
+                    "median_margin": (float(np.median(sum((g[2] for g in gates), [])))
+                                      if any(g[2] for g in gates) else None)}
         log(f"{source.name}: done")
     return sources, out
 
@@ -310,9 +336,13 @@ def render(sources, algorithms, out, seconds, command):
         if kcca and (name, kcca[0], next(iter(CONTROLS))) in out["control"]:
             lines += ["", "Controls of the outer loop (the task's evaluation seeds, tuned "
                       "exploration; ratios to PI2-CMA's median; roll-outs to success: median, "
-                      "a repeat that never succeeded counts as infinite):", "",
+                      "a repeat that never succeeded counts as infinite; the gate over every "
+                      "fit, a record iteration and joint d >= 2, of every repeat: at the 0.95 "
+                      "quantile of independent samples' rho_1 about 5% of the fits would open "
+                      "by chance, and a relation KCCA can use shows as a positive margin):", "",
                       "| variant | final cost: median [q1, q3] | x PI2-CMA | success | "
-                      "median roll-outs to success | x PI2-CMA |", "|---|---|---:|---:|---:|---:|"]
+                      "median roll-outs to success | x PI2-CMA | gates opened (of the fits) | "
+                      "median rho_1 - null level |", "|---|---|---:|---:|---:|---:|---:|---:|"]
             reference = out["evaluation"].get((name, "pi2_cma"))
             rows = []
             for a in kcca:
@@ -330,9 +360,15 @@ def render(sources, algorithms, out, seconds, command):
                     m = reference["median_rollouts"]
                     if n is not None and m is not None:
                         ratio_n = f"{n / m:.2f}"
+                gates = margin = "-"
+                if e.get("fits"):
+                    gates = f"{100 * e['gates_opened'] / e['fits']:.1f}% of {e['fits']}"
+                if e.get("median_margin") is not None:
+                    margin = f"{e['median_margin']:+.3f}"
                 lines.append(f"| {row} | {med:.3g} [{q1:.3g}, {q3:.3g}] | {ratio} | "
                              f"{e['successes']}/{e['repeats']} | "
-                             f"{f'{n:g}' if n is not None else 'not reached'} | {ratio_n} |")
+                             f"{f'{n:g}' if n is not None else 'not reached'} | {ratio_n} | "
+                             f"{gates} | {margin} |")
         lines.append("")
     return "\n".join(lines) + "\n"
 

@@ -229,3 +229,17 @@ def test_the_comparison_runs_the_controls_on_the_evaluation_seeds(monkeypatch):
     assert "Controls of the outer loop" in text
     assert "| PI2-CMA-KCCA, KCCA on shuffled pairs |" in text
     assert "| PI2-CMA-KCCA, constant offset |" in text
+    # The gate's figures come from the runs' histories: a fit per record iteration and joint.
+    from pi2kcca.comparison import _gate_figures
+    history = {"mode": ["independent", "record", "record", "predict"],
+               "kcca_fallback": [False, False, True, False],
+               "correlations": [[None, None], [0.7, 0.5], [0.9, 0.9], [0.7, 0.5]],
+               "null_levels": [[None, None], [0.6, 0.6], [0.6, 0.6], [0.6, 0.6]],
+               "gate_open": [[True, True], [True, False], [True, True], [True, False]]}
+    fits, opened, margins = _gate_figures(history)
+    assert (fits, opened) == (2, 1)
+    np.testing.assert_allclose(margins, [0.1, -0.1])
+    assert _gate_figures({"noise_free_cost": [1.0]}) == (0, 0, [])
+    e = out["evaluation"][("scara-one-via-task", "pi2_cma_kcca")]
+    assert e["fits"] >= e["gates_opened"] >= 0
+    assert "gates opened (of the fits)" in text

@@ -253,10 +253,14 @@ def test_a_kcca_fit_beyond_memory_is_refused_at_once():
     text = pi2kcca.preset_toml("scara-two-via").replace("duration = 5.0", "duration = 10000.0")
     big = pi2kcca.Task.from_toml(text.replace('name = "scara-two-via"', 'name = "big"'))
     assert big.grid.n_steps == 1_000_001
+    paper = pi2kcca.kcca_paper_reading()
     with pytest.raises(ValueError, match=r"a KCCA fit on 40001 samples \(every 25th of 1000001 "
                        r"steps .*a larger kcca_time_stride gives fewer\) needs 102 GB"):
-        pi2kcca.Optimizer(big.dmp, big.cost, algorithm="pi2_cma_kcca")
-    pi2kcca.Optimizer(big.dmp, big.cost, algorithm="pi2_cma_kcca", kcca_time_stride=50_000)
+        pi2kcca.Optimizer(big.dmp, big.cost, algorithm="pi2_cma_kcca", **paper)
+    pi2kcca.Optimizer(big.dmp, big.cost, algorithm="pi2_cma_kcca",
+                      **{**paper, "kcca_time_stride": 50_000})
+    # The gated default fits at most 30 samples, whatever the movement's length.
+    pi2kcca.Optimizer(big.dmp, big.cost, algorithm="pi2_cma_kcca")
 
 
 def test_a_large_task_is_announced_before_it_runs(tmp_path):
