@@ -94,6 +94,15 @@ ViaTask via_task() {
           pi2kcca::ViaPointCost(grid, goal, {{0.8, via}})};
 }
 
+// PI^2-CMA-KCCA on via_task() without the gate: it predicts whenever the mode says so.
+OptimizerConfig ungated() {
+  OptimizerConfig c;
+  c.algorithm = Algorithm::kPi2CmaKcca;
+  c.exploration = 300.0;
+  c.kcca.gate = false;
+  return c;
+}
+
 // Every roll-out's raw deviation (the standardised ones are tested through the optimiser).
 OuterLoopSettings elite_settings() {
   OuterLoopSettings s;
@@ -219,10 +228,7 @@ TEST(KccaGate, PredictedShareAndJointOneCovarianceInTheOptimizer) {
   const ViaTask task = via_task();
   const pi2kcca::Dmp& dmp = task.dmp;
   const pi2kcca::ViaPointCost& cost = task.cost;
-  OptimizerConfig c;
-  c.algorithm = Algorithm::kPi2CmaKcca;
-  c.exploration = 300.0;
-  c.kcca.gate = false;  // predict whenever the mode says so
+  OptimizerConfig c = ungated();
   c.kcca.predicted_fraction = 0.3;
   Optimizer o(dmp, cost, c);
   int predicted_iterations = 0;
@@ -266,11 +272,8 @@ TEST(KccaGate, FitsSeeTheStandardisedDeviationsOfTheBestRollouts) {
   const ViaTask task = via_task();
   const pi2kcca::Dmp& dmp = task.dmp;
   const pi2kcca::ViaPointCost& cost = task.cost;
-  OptimizerConfig c;
-  c.algorithm = Algorithm::kPi2CmaKcca;
-  c.exploration = 300.0;
+  OptimizerConfig c = ungated();
   c.kcca.samples = KccaSamples::kElites;
-  c.kcca.gate = false;
   Optimizer o(dmp, cost, c);
   ASSERT_TRUE(o.outer_loop()->whitened());
   const int D = o.n_dofs(), M = o.n_basis(), K = o.n_rollouts();

@@ -270,20 +270,25 @@ def _sanitized() -> bool:
     return True
 
 
+def _pinned_measures(preset, algorithm, options):
+    """J after 40 updates, the sum of the covariances and of the mean (float.hex), seed 5."""
+    from pi2kcca.plan import _new_optimizer
+    from pi2kcca.task_files import resolve_task, task_of
+
+    opt = _new_optimizer(task_of(resolve_task(preset)), algorithm, 5, options)
+    opt.run(40)
+    assert opt.exploration_scale == 1.0
+    assert "exploration_scale" not in opt.history
+    return (float(opt.evaluate_mean()).hex(), float(opt.covariances.sum()).hex(),
+            float(opt.mean.sum()).hex())
+
+
 @pytest.mark.parametrize("preset, algorithm", sorted(PINNED))
 @pytest.mark.parametrize("explicit", [False, True])
 def test_without_step_size_control_the_results_are_todays_bit_for_bit(preset, algorithm,
                                                                         explicit):
-    from pi2kcca.plan import _new_optimizer
-    from pi2kcca.task_files import resolve_task, task_of
-
     def run(options):
-        opt = _new_optimizer(task_of(resolve_task(preset)), algorithm, 5, options)
-        opt.run(40)
-        assert opt.exploration_scale == 1.0
-        assert "exploration_scale" not in opt.history
-        return (float(opt.evaluate_mean()).hex(), float(opt.covariances.sum()).hex(),
-                float(opt.mean.sum()).hex())
+        return _pinned_measures(preset, algorithm, options)
 
     got = run({"step_size_control": "none", "cost_to_go": "per_step"} if explicit else {})
     if _sanitized():
@@ -316,14 +321,8 @@ PINNED_KCCA = {
 @pytest.mark.parametrize("preset, algorithm", sorted(PINNED_KCCA))
 def test_the_papers_reading_of_the_outer_loop_is_the_first_release_bit_for_bit(preset,
                                                                                 algorithm):
-    from pi2kcca.plan import _new_optimizer
-    from pi2kcca.task_files import resolve_task, task_of
-
     def run(options):
-        opt = _new_optimizer(task_of(resolve_task(preset)), algorithm, 5, options)
-        opt.run(40)
-        return (float(opt.evaluate_mean()).hex(), float(opt.covariances.sum()).hex(),
-                float(opt.mean.sum()).hex())
+        return _pinned_measures(preset, algorithm, options)
 
     got = run(pi2kcca.kcca_paper_reading())
     if _sanitized():
