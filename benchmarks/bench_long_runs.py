@@ -31,7 +31,7 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
+from pi2kcca.comparison import RISE_AFTER, largest_rise, reference_minimum
 from pi2kcca.files import write_json_atomic
 from pi2kcca.plan import RunSpec, _new_optimizer, derive_seed
 from pi2kcca.runs import execute_run
@@ -57,7 +57,6 @@ VARIANTS = {
     "pi2+anneal": ("pi2", {"step_size_control": "anneal"}),
     "pi2_cma+anneal": ("pi2_cma", {"step_size_control": "anneal"}),
 }
-RISE_AFTER = 100  # the goal: after iteration 100, no rise of more than 5% in the median run
 
 
 def spec_of(preset: str, algorithm: str, options: dict, repeat: int, iterations: int) -> RunSpec:
@@ -65,13 +64,6 @@ def spec_of(preset: str, algorithm: str, options: dict, repeat: int, iterations:
     return RunSpec(task=source, algorithm=algorithm, repeat=repeat,
                    seed=derive_seed(0, source.name, algorithm, repeat), iterations=iterations,
                    options=tuple(sorted(options.items())), snapshot_iterations=())
-
-
-def largest_rise(curve: list[float], after: int) -> float:
-    """max over p >= after of J_p / min_{q <= p} J_q - 1: how far the cost came back up."""
-    c = np.asarray(curve, dtype=float)
-    running = np.minimum.accumulate(c)
-    return float(np.max(c[after:] / running[after:] - 1.0)) if len(c) > after else 0.0
 
 
 def step_times(preset: str, labels: list[str], iterations: int,
@@ -88,18 +80,6 @@ def step_times(preset: str, labels: list[str], iterations: int,
             start = time.perf_counter()
             optimizer.run(iterations)
             best[label] = min(best[label], (time.perf_counter() - start) / iterations)
-    return best
-
-
-def reference_minimum(preset: str, iterations: int, seeds: int) -> float:
-    from pi2kcca.baselines import execute_baseline_run
-
-    best = float("inf")
-    for r in range(seeds):
-        record = execute_baseline_run(spec_of(preset, "sep_cma_es", {}, r, iterations))
-        best = min(best, min(record["learning_curve"]))
-        print(f"  reference {preset} seed {r}: min {min(record['learning_curve']):.4g}",
-              file=sys.stderr)
     return best
 
 
@@ -122,8 +102,10 @@ def main(argv: list[str] | None = None) -> int:
         references = json.loads(args.reference_cache.read_text())
     for preset in args.presets:
         if preset not in references:
-            references[preset] = reference_minimum(preset, args.reference_iterations,
-                                                   args.reference_seeds)
+            # Base seed 0, the seeds of the runs docs/algorithms.md reports.
+            references[preset] = reference_minimum(resolve_task(preset),
+                                                   args.reference_iterations,
+                                                   args.reference_seeds, base_seed=0)
             if args.reference_cache is not None:
                 write_json_atomic(args.reference_cache, references, indent=1)
 
@@ -151,7 +133,8 @@ def main(argv: list[str] | None = None) -> int:
             base = times[algorithm]
             median = statistics.median(finals)
             row = {"preset": preset, "variant": label, "median_final_cost": median,
-                   "ratio_to_reference": median / ref, "median_largest_rise": statistics.median(rises),
+                   "ratio_to_reference": median / ref,
+                   "median_largest_rise": statistics.median(rises),
                    "step_ms": seconds * 1e3, "time_ratio": seconds / base,
                    "reference": ref, "final_costs": finals}
             rows.append(row)

@@ -23,6 +23,16 @@ Protocol (the same for every algorithm, so that none is tuned in its favour):
    and a constant offset that ignores joint 1 (``kcca_control="offset"``), beside the
    algorithm itself and PI^2-CMA. The linear way to learn structure between the joints, one
    full covariance over all D*M weights, is pycma's CMA-ES of ``--baselines``.
+6. Long runs (``--long-runs``; the paper's three presets unless ``--long-run-tasks``): the
+   task's evaluation seeds, 1,000 iterations, each algorithm at its tuned exploration, and
+   PI^2-CMA and PI^2-CMA-KCCA (the default algorithm) also with the long-run options
+   (``cost_to_go="total"``, ``step_size_control="success_rule"``,
+   ``covariance_learning_rate=0.03``; docs/algorithms.md, "Long runs"). Reported: the median
+   final cost over the task's reference minimum, and the largest rise of the noise-free cost
+   above its running minimum after iteration 100 in the median run. The reference minimum is
+   the lowest noise-free cost known: that of one separable-CMA-ES run of 3,000 iterations
+   (pycma, seed apart from the others, sigma0 = sqrt of the task's exploration), or lower if
+   a long run went lower. Needs pycma.
 
 Run: ``python -m pi2kcca.comparison --output docs/results.md`` (about a minute on 2 cores).
 """
@@ -42,8 +52,9 @@ import pi2kcca
 from pi2kcca.baselines import BASELINE_LABELS, BASELINES, execute_baseline_run, import_cma
 from pi2kcca.executors import pool_context
 from pi2kcca.files import write_text_atomic
-from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS
-from pi2kcca.plan import RunSpec, derive_seed
+from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS, PAPER_NUMBERS
+from pi2kcca.plan import MAX_ITERATIONS, RunSpec, derive_seed
+from pi2kcca.report import DIAGNOSTIC_KEYS, outer_loop_statistics
 from pi2kcca.runs import execute_run, median_rollouts_to_success
 from pi2kcca.task_files import default_tasks, resolve_task, task_of
 
@@ -62,6 +73,13 @@ ABLATIONS = {
     "T_max 0.02, T_min 0.005": {"kcca_t_max": 0.02, "kcca_t_min": 0.005},
     "regularisation 0.3": {"kcca_regularisation": 0.3},
 }
+LONG_RUN_ITERATIONS = 1000
+REFERENCE_ITERATIONS, REFERENCE_BASE_SEED = 3000, 2000
+RISE_AFTER = 100  # issue 14's goal: after iteration 100, no rise above 5% in the median run
+# The options docs/algorithms.md ("Long runs") found closest to issue 14's long-run goals.
+LONG_RUN_OPTIONS = {"cost_to_go": "total", "step_size_control": "success_rule",
+                    "covariance_learning_rate": 0.03}
+LONG_RUN_LABEL = "long-run options"
 CONTROLS = {
     "KCCA on shuffled pairs": {"kcca_control": "shuffled"},
     "constant offset": {"kcca_control": "offset"},
@@ -74,37 +92,62 @@ def _spec(source, algorithm, repeat, base_seed, iterations, options):
                    tuple(sorted(options.items())), ())
 
 
-def _gate_figures(history):
-    """The outer loop's fits of one run (record iterations, per joint d >= 2): how many, how
-    many opened their gate, and rho_1 minus its null level of each (NaN without a gate)."""
-    if "gate_open" not in history:
-        return 0, 0, []
-    fits = opened = 0
-    margins = []
-    for p, mode in enumerate(history["mode"]):
-        if mode != "record" or history["kcca_fallback"][p]:
-            continue
-        for rho, level, gate in zip(history["correlations"][p], history["null_levels"][p],
-                                    history["gate_open"][p]):
-            fits += 1
-            opened += bool(gate)
-            if rho is not None and level is not None:
-                margins.append(float(rho) - float(level))
-    return fits, opened, margins
-
-
 def _final(spec):
     record = (execute_baseline_run if spec.algorithm in BASELINES else execute_run)(spec)
     success = record["success"]
+    # The outer loop's diagnostics (report.outer_loop_statistics reads them), for KCCA runs.
+    history = record.get("history", {})
+    diagnostics = ({key: history[key] for key in DIAGNOSTIC_KEYS}
+                   if all(key in history for key in DIAGNOSTIC_KEYS) else None)
     return (record["final_cost"], record["decline_rate"], bool(success["at_end"]),
             success["rollouts_to_success"], max(record["via_errors_mm"], default=0.0),
-            record["end_error_mm"], _gate_figures(record.get("history", {})))
+            record["end_error_mm"], diagnostics)
 
 
-def _run_all(specs, workers):
+def _gates(diagnostics, options):
+    """The gate's figures over the runs of one variant: report.outer_loop_statistics' share
+    of opened gates, its number of record iterations, its median margin and its median shift
+    cosine (NaN if nothing was predicted); None for a variant without KCCA fits (the offset
+    control fits nothing)."""
+    if dict(options).get("kcca_control") == "offset" or any(d is None for d in diagnostics):
+        return None
+    statistics = outer_loop_statistics(list(diagnostics))
+    return None if statistics is None else {
+        "fits": statistics["fits"], "gate_share": statistics["gate_share"],
+        "margin": statistics["margin"] if statistics["gated"] else None,
+        "shift_cosine": statistics["median_shift_cosine"]}
+
+
+def largest_rise(curve, after=RISE_AFTER):
+    """max over p >= after of J_p / min_{q <= p} J_q - 1: how far the noise-free cost came
+    back up above the best it had reached (0 for a curve no longer than `after`)."""
+    c = np.asarray(curve, dtype=float)
+    running = np.minimum.accumulate(c)
+    return float(np.max(c[after:] / running[after:] - 1.0)) if len(c) > after else 0.0
+
+
+def _long(spec):
+    record = (execute_baseline_run if spec.algorithm in BASELINES else execute_run)(spec)
+    curve = record["learning_curve"]
+    return (record["final_cost"], largest_rise(curve), float(min(curve)),
+            bool(record["success"]["at_end"]))
+
+
+def reference_minimum(source, iterations=REFERENCE_ITERATIONS, seeds=1, workers=1,
+                      base_seed=REFERENCE_BASE_SEED):
+    """The lowest noise-free cost of `seeds` separable-CMA-ES runs of `iterations` iterations
+    (pycma, popsize 10, sigma0 = sqrt of the task's exploration; by default seeds of their
+    own, base seed REFERENCE_BASE_SEED): the comparison's reference minimum of a task, before
+    the long runs' own lows are taken into account."""
+    import_cma()
+    specs = [_spec(source, "sep_cma_es", r, base_seed, iterations, {}) for r in range(seeds)]
+    return min(low for _, _, low, _ in _run_all(specs, workers, _long))
+
+
+def _run_all(specs, workers, function=None):
     with concurrent.futures.ProcessPoolExecutor(workers,
                                                 mp_context=pool_context()) as pool:
-        return list(pool.map(_final, specs, chunksize=4))
+        return list(pool.map(function or _final, specs, chunksize=4))
 
 
 def coupling(task, h=10.0):
@@ -139,10 +182,20 @@ def _quartiles(values):
     return tuple(float(v) for v in np.percentile(values, [25, 50, 75]))
 
 
+def long_run_variants(algorithms):
+    """(label, algorithm, options) of step 6: each algorithm as tuned, and PI^2-CMA and
+    PI^2-CMA-KCCA with the long-run options too."""
+    variants = [(a, a, {}) for a in algorithms]
+    variants += [(f"{a}, {LONG_RUN_LABEL}", a, LONG_RUN_OPTIONS)
+                 for a in ("pi2_cma", "pi2_cma_kcca") if a in algorithms]
+    return variants
+
+
 def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print,
-            ablations=True):
+            ablations=True, long_run_tasks=(), long_run_iterations=LONG_RUN_ITERATIONS):
     sources = [resolve_task(t) for t in tasks]
-    out = {"tuning": {}, "evaluation": {}, "ablation": {}, "coupling": {}, "control": {}}
+    out = {"tuning": {}, "evaluation": {}, "ablation": {}, "coupling": {}, "control": {},
+           "long": {}, "reference": {}}
     for source in sources:
         task = task_of(source)
         out["coupling"][source.name] = coupling(task)
@@ -177,35 +230,64 @@ def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print
                 "median_rollouts": median_rollouts_to_success(rollouts),
                 "median_via_mm": float(np.median(via)),
                 "median_end_mm": float(np.median(end)),
-                "fits": sum(g[0] for g in gates), "gates_opened": sum(g[1] for g in gates),
-                "median_margin": (float(np.median(sum((g[2] for g in gates), [])))
-                                  if any(g[2] for g in gates) else None)}
+                "gates": _gates(gates, {}) if "kcca" in a else None}
         # 4: ablations of the outer loop.
         kcca = [a for a in algorithms if "kcca" in a and ablations]
         specs = [_spec(source, a, r, 0, its, {"exploration": chosen[a], **options})
                  for a in kcca for options in ABLATIONS.values() for r in range(ABLATION_REPEATS)]
         results = iter(_run_all(specs, workers))
         for a in kcca:
-            for name in ABLATIONS:
-                finals = [next(results)[0] for _ in range(ABLATION_REPEATS)]
-                out["ablation"][(source.name, a, name)] = _quartiles(finals)
+            for name, options in ABLATIONS.items():
+                runs = [next(results) for _ in range(ABLATION_REPEATS)]
+                out["ablation"][(source.name, a, name)] = {
+                    "final": _quartiles([r[0] for r in runs]),
+                    "gates": _gates([r[6] for r in runs], options)}
         # 5: controls, on the evaluation seeds.
         specs = [_spec(source, a, r, 0, its, {"exploration": chosen[a], **options})
                  for a in kcca for options in CONTROLS.values() for r in range(reps)]
         results = iter(_run_all(specs, workers))
         for a in kcca:
-            for name in CONTROLS:
+            for name, options in CONTROLS.items():
                 finals, _, at_end, rollouts, _, _, gates = zip(
                     *[next(results) for _ in range(reps)])
                 out["control"][(source.name, a, name)] = {
                     "final": _quartiles(finals), "successes": sum(at_end), "repeats": reps,
                     "reached": sum(n is not None for n in rollouts),
                     "median_rollouts": median_rollouts_to_success(rollouts),
-                    "fits": sum(g[0] for g in gates), "gates_opened": sum(g[1] for g in gates),
-                    "median_margin": (float(np.median(sum((g[2] for g in gates), [])))
-                                      if any(g[2] for g in gates) else None)}
+                    "gates": _gates(gates, options)}
+        # 6: long runs.
+        if source.name in long_run_tasks:
+            _long_runs(source, algorithms, chosen, reps, long_run_iterations, workers, out, log)
         log(f"{source.name}: done")
     return sources, out
+
+
+def _long_runs(source, algorithms, chosen, repeats, iterations, workers, out, log):
+    name = source.name
+    variants = long_run_variants(algorithms)
+    specs = [_spec(source, a, r, 0, iterations, {"exploration": chosen[a], **options})
+             for _, a, options in variants for r in range(repeats)]
+    results = iter(_run_all(specs, workers, _long))
+    lowest = float("inf")
+    for label, a, _ in variants:
+        finals, rises, lows, at_end = zip(*[next(results) for _ in range(repeats)])
+        lowest = min(lowest, min(lows))
+        out["long"][(name, label)] = {"final": _quartiles(finals),
+                                      "rise": float(np.median(rises)),
+                                      "successes": sum(at_end), "repeats": repeats,
+                                      "iterations": iterations, "exploration": chosen[a]}
+    separable = reference_minimum(source, REFERENCE_ITERATIONS, workers=workers)
+    out["reference"][name] = {"separable_cma_es": separable, "long_runs": lowest,
+                              "reference": min(separable, lowest)}
+    log(f"{name}: long runs done, reference minimum {min(separable, lowest):.4g}")
+
+
+def _gate_cell(gates):
+    if gates is None:
+        return "no KCCA fit"
+    cosine = gates["shift_cosine"]
+    return (f"gates {100 * gates['gate_share']:.1f}%, shift cosine "
+            + (f"{cosine:+.2f}" if np.isfinite(cosine) else "n/a"))
 
 
 def render(sources, algorithms, out, seconds, command):
@@ -250,7 +332,7 @@ def render(sources, algorithms, out, seconds, command):
                 in out["ablation"]]
         if kcca:
             for a in kcca:
-                option = min(ABLATIONS, key=lambda o: out["ablation"][(name, a, o)][1])
+                option = min(ABLATIONS, key=lambda o: out["ablation"][(name, a, o)]["final"][1])
                 line += f" Best outer-loop option for {label[a]}: {option}."
         ours = [a for a in algorithms if a not in BASELINES]
         if "sep_cma_es" in algorithms and ours:
@@ -324,14 +406,17 @@ def render(sources, algorithms, out, seconds, command):
                 in out["ablation"]]
         if kcca:
             lines += ["", "Ablation of the outer loop (median [q1, q3] final cost, "
-                      f"{ABLATION_REPEATS} seeds, tuned exploration):", "",
+                      f"{ABLATION_REPEATS} seeds, tuned exploration; the share of the fits x "
+                      "joints whose gate opened, and the median cosine between a "
+                      "prediction's shift and the way back to the mean of its fit):", "",
                       "| option | " + " | ".join(label[a] for a in kcca) + " |",
                       "|---|" + "---|" * len(kcca)]
             for option in ABLATIONS:
                 cells = []
                 for a in kcca:
-                    q1, med, q3 = out["ablation"][(name, a, option)]
-                    cells.append(f"{med:.3g} [{q1:.3g}, {q3:.3g}]")
+                    e = out["ablation"][(name, a, option)]
+                    q1, med, q3 = e["final"]
+                    cells.append(f"{med:.3g} [{q1:.3g}, {q3:.3g}]; " + _gate_cell(e["gates"]))
                 lines.append(f"| {option} | " + " | ".join(cells) + " |")
         if kcca and (name, kcca[0], next(iter(CONTROLS))) in out["control"]:
             lines += ["", "Controls of the outer loop (the task's evaluation seeds, tuned "
@@ -341,8 +426,9 @@ def render(sources, algorithms, out, seconds, command):
                       "quantile of independent samples' rho_1 about 5% of the fits would open "
                       "by chance, and a relation KCCA can use shows as a positive margin):", "",
                       "| variant | final cost: median [q1, q3] | x PI2-CMA | success | "
-                      "median roll-outs to success | x PI2-CMA | gates opened (of the fits) | "
-                      "median rho_1 - null level |", "|---|---|---:|---:|---:|---:|---:|---:|"]
+                      "median roll-outs to success | x PI2-CMA | gates opened (share of the "
+                      "fits x joints) | median rho_1 - null level | median shift cosine |",
+                      "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
             reference = out["evaluation"].get((name, "pi2_cma"))
             rows = []
             for a in kcca:
@@ -360,17 +446,57 @@ def render(sources, algorithms, out, seconds, command):
                     m = reference["median_rollouts"]
                     if n is not None and m is not None:
                         ratio_n = f"{n / m:.2f}"
-                gates = margin = "-"
-                if e.get("fits"):
-                    gates = f"{100 * e['gates_opened'] / e['fits']:.1f}% of {e['fits']}"
-                if e.get("median_margin") is not None:
-                    margin = f"{e['median_margin']:+.3f}"
+                gates, margin, cosine = "no KCCA fit", "-", "-"
+                if e.get("gates") is not None:
+                    g = e["gates"]
+                    gates = f"{100 * g['gate_share']:.1f}% ({g['fits']} record iterations)"
+                    if g["margin"] is not None:
+                        margin = f"{g['margin']:+.3f}"
+                    if np.isfinite(g["shift_cosine"]):
+                        cosine = f"{g['shift_cosine']:+.2f}"
                 lines.append(f"| {row} | {med:.3g} [{q1:.3g}, {q3:.3g}] | {ratio} | "
                              f"{e['successes']}/{e['repeats']} | "
                              f"{f'{n:g}' if n is not None else 'not reached'} | {ratio_n} | "
-                             f"{gates} | {margin} |")
+                             f"{gates} | {margin} | {cosine} |")
         lines.append("")
+    lines += _render_long_runs(sources, out, label)
     return "\n".join(lines) + "\n"
+
+
+def _render_long_runs(sources, out, label):
+    names = [s.name for s in sources if s.name in out["reference"]]
+    if not names:
+        return []
+    iterations = next(iter(out["long"].values()))["iterations"]
+    lines = [f"## Long runs ({iterations:,} iterations)", "",
+             "Step 6 of the protocol. The reference minimum of each task is the lowest "
+             "noise-free cost known: that of one separable-CMA-ES run of "
+             f"{REFERENCE_ITERATIONS:,} iterations (pycma, popsize 10, sigma0 = sqrt of the "
+             "task's exploration, a seed of its own), or a long run's if one went lower. "
+             f"\"Rise\" is each run's largest J_p / min_(q <= p) J_q - 1 for p >= {RISE_AFTER}, "
+             "median over the runs (issue 14's goal: at most 5%). The long-run options are "
+             + ", ".join(f"`{k}={v!r}`" for k, v in LONG_RUN_OPTIONS.items())
+             + " (docs/algorithms.md, \"Long runs\").", "",
+             "| task | separable CMA-ES, lowest J | lowest J of the long runs | reference |",
+             "|---|---:|---:|---:|"]
+    for name in names:
+        r = out["reference"][name]
+        lines.append(f"| {name} | {r['separable_cma_es']:.4g} | {r['long_runs']:.4g} | "
+                     f"{r['reference']:.4g} |")
+    lines += ["", "| task | variant | exploration | final cost: median [q1, q3] | x reference "
+              "| rise after 100 | success (final movement) |", "|---|---|---:|---|---:|---:|---:|"]
+    for name in names:
+        reference = out["reference"][name]["reference"]
+        for (task, variant), e in out["long"].items():
+            if task != name:
+                continue
+            algorithm, _, options = variant.partition(", ")
+            shown = label[algorithm] + (f", {options}" if options else "")
+            q1, med, q3 = e["final"]
+            lines.append(f"| {name} | {shown} | {e['exploration']:g} | {med:.4g} [{q1:.3g}, "
+                         f"{q3:.3g}] | {med / reference:.2f} | {100 * e['rise']:.1f}% | "
+                         f"{e['successes']}/{e['repeats']} |")
+    return lines + [""]
 
 
 def main(argv=None):
@@ -387,16 +513,41 @@ def main(argv=None):
                              "(needs pip install 'pi2kcca[baselines]')")
     parser.add_argument("--no-ablations", action="store_true",
                         help="skip step 4, the outer loop's ablations")
+    parser.add_argument("--long-runs", action="store_true",
+                        help="also step 6, the long runs and the reference minima (needs "
+                             "pip install 'pi2kcca[baselines]')")
+    parser.add_argument("--long-run-tasks", nargs="+", metavar="TASK",
+                        help="the tasks of step 6 (default: the paper's three presets "
+                             "among --tasks)")
+    parser.add_argument("--long-run-iterations", type=int, default=LONG_RUN_ITERATIONS,
+                        metavar="N", help=f"iterations of step 6 (default {LONG_RUN_ITERATIONS})")
     args = parser.parse_args(argv)
     algorithms = list(args.algorithms)
-    if args.baselines:
+    if args.baselines or args.long_runs:
         import_cma()  # before any run: a missing pycma is one clear line
+    if args.baselines:
         algorithms += [b for b in BASELINES if b not in algorithms]
+    long_run_tasks = ()
+    if args.long_runs:
+        names = [resolve_task(t).name for t in args.tasks]
+        if args.long_run_tasks is None:
+            long_run_tasks = tuple(n for n in names if n in PAPER_NUMBERS)
+        else:
+            long_run_tasks = tuple(resolve_task(t).name for t in args.long_run_tasks)
+            missing = [t for t in long_run_tasks if t not in names]
+            if missing:
+                parser.error(f"--long-run-tasks {' '.join(missing)}: not among --tasks "
+                             f"({' '.join(names)})")
+        if not 1 <= args.long_run_iterations <= MAX_ITERATIONS:
+            parser.error(f"--long-run-iterations must be in [1, {MAX_ITERATIONS}], got "
+                         f"{args.long_run_iterations}")
     start = time.perf_counter()
     sources, out = compare(args.tasks, algorithms, args.workers, args.repeats,
                            args.iterations, log=lambda m: print(m, file=sys.stderr),
-                           ablations=not args.no_ablations)
+                           ablations=not args.no_ablations, long_run_tasks=long_run_tasks,
+                           long_run_iterations=args.long_run_iterations)
     command = ("python -m pi2kcca.comparison" + (" --baselines" if args.baselines else "")
+               + (" --long-runs" if args.long_runs else "")
                + (f" --output {args.output}" if args.output else ""))
     text = render(sources, algorithms, out, time.perf_counter() - start, command)
     if args.output:

@@ -561,7 +561,7 @@ def report_markdown(results: dict[str, Any], command: str | None = None) -> str:
 # --- the KCCA outer loop's diagnostics (issue 13) -------------------------------------------
 
 KCCA_ALGORITHMS = ("pi2_kcca", "pi2_cma_kcca")
-_DIAGNOSTIC_KEYS = ("correlations", "null_levels", "gate_open", "shift_size", "shift_cosine",
+DIAGNOSTIC_KEYS = ("correlations", "null_levels", "gate_open", "shift_size", "shift_cosine",
                     "mode")
 
 
@@ -612,7 +612,7 @@ def outer_loop_statistics(histories: list[dict[str, Any]]) -> dict[str, Any] | N
     ``median_shift_cosine`` over their runs x joints."""
     runs = []
     for history in histories:
-        if any(key not in history for key in _DIAGNOSTIC_KEYS):
+        if any(key not in history for key in DIAGNOSTIC_KEYS):
             return None
         rows = len(history["mode"])
         if rows == 0:

@@ -229,17 +229,26 @@ def test_the_comparison_runs_the_controls_on_the_evaluation_seeds(monkeypatch):
     assert "Controls of the outer loop" in text
     assert "| PI2-CMA-KCCA, KCCA on shuffled pairs |" in text
     assert "| PI2-CMA-KCCA, constant offset |" in text
-    # The gate's figures come from the runs' histories: a fit per record iteration and joint.
-    from pi2kcca.comparison import _gate_figures
-    history = {"mode": ["independent", "record", "record", "predict"],
-               "kcca_fallback": [False, False, True, False],
-               "correlations": [[None, None], [0.7, 0.5], [0.9, 0.9], [0.7, 0.5]],
-               "null_levels": [[None, None], [0.6, 0.6], [0.6, 0.6], [0.6, 0.6]],
-               "gate_open": [[True, True], [True, False], [True, True], [True, False]]}
-    fits, opened, margins = _gate_figures(history)
-    assert (fits, opened) == (2, 1)
-    np.testing.assert_allclose(margins, [0.1, -0.1])
-    assert _gate_figures({"noise_free_cost": [1.0]}) == (0, 0, [])
+    # The gate's figures come from the runs' histories, through report.outer_loop_statistics:
+    # the share of open gates and the median margin over the record iterations x joints with
+    # a fit (the fallback row has no correlations), and nothing for the offset control.
+    history = {"mode": ["independent", "record", "record", "record", "predict"],
+               "correlations": [[None, None], [0.7, 0.5], [None, None], [0.9, 0.8],
+                                [0.7, 0.5]],
+               "null_levels": [[None, None], [0.6, 0.6], [None, None], [0.6, 0.6],
+                               [0.6, 0.6]],
+               "gate_open": [[True, True], [True, False], [False, False], [True, True],
+                             [True, False]],
+               "shift_size": [[None, None]] * 5, "shift_cosine": [[None, None]] * 5}
+    gates = comparison._gates([history, history], {})
+    assert gates["fits"] == 6  # record iterations of both runs
+    assert gates["gate_share"] == pytest.approx(0.75)  # 6 of the 8 fits x joints
+    assert gates["margin"] == pytest.approx(0.15)  # median of 0.1, -0.1, 0.3, 0.2, twice
+    assert comparison._gates([history], {"kcca_control": "offset"}) is None
+    assert comparison._gates([None], {}) is None  # a run without the diagnostics
     e = out["evaluation"][("scara-one-via-task", "pi2_cma_kcca")]
-    assert e["fits"] >= e["gates_opened"] >= 0
-    assert "gates opened (of the fits)" in text
+    assert e["gates"]["fits"] >= 1 and 0.0 <= e["gates"]["gate_share"] <= 1.0
+    assert out["control"][("scara-one-via-task", "pi2_cma_kcca", "constant offset")][
+        "gates"] is None
+    assert "gates opened (share of the fits x joints)" in text
+    assert "no KCCA fit" in text  # the offset control's row
