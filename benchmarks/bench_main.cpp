@@ -127,6 +127,16 @@ void bench_kcca_overhead(double target_ratio) {
         {"pi2_cma", step_config(pi2kcca::Algorithm::kPi2Cma), {}},
         {"pi2_cma_kcca (gated default)", step_config(pi2kcca::Algorithm::kPi2CmaKcca), {}}};
     if (n_steps <= 2001) variants.push_back({"pi2_cma_kcca (paper's reading)", paper, {}});
+    // At N = 501 a fit on 30 samples (about 1 ms) is most of the overhead: a shorter window
+    // of recorded iterations makes the fits smaller (docs/algorithms.md, "The outer loop").
+    if (n_steps <= 501)
+      for (int window : {5, 3}) {
+        pi2kcca::OptimizerConfig config = step_config(pi2kcca::Algorithm::kPi2CmaKcca);
+        config.kcca.buffer_iterations = window;
+        variants.push_back({window == 5 ? "pi2_cma_kcca (kcca_buffer_iterations 5)"
+                                        : "pi2_cma_kcca (kcca_buffer_iterations 3)",
+                            config, {}});
+      }
     const int rounds = n_steps <= 501 ? 7 : 3;
     for (int r = 0; r < rounds; ++r)
       for (Variant& v : variants) {
@@ -149,7 +159,7 @@ void bench_kcca_overhead(double target_ratio) {
       for (int r = 0; r < rounds; ++r) ratios.push_back(v.us[r] / variants[0].us[r]);
       std::sort(ratios.begin(), ratios.end());
       std::sort(v.us.begin(), v.us.end());
-      std::printf("80-iteration runs N=%-5d %-32s %10.1f us/step  x pi2_cma %.2f", n_steps, v.name,
+      std::printf("80-iteration runs N=%-5d %-40s %10.1f us/step  x pi2_cma %.2f", n_steps, v.name,
                   v.us[rounds / 2], ratios[rounds / 2]);
       if (&v != &variants[0] && std::string(v.name).find("gated") != std::string::npos)
         std::printf("  target <= %.1f: %s", target_ratio,

@@ -126,11 +126,12 @@ double null_level(int n, int p, int q, const KccaOptions& options, double quanti
   require(!rho.empty(), "the KCCA gate's null level could not be computed for n = ", n,
           " samples of ", p, " and ", q, " columns: every fit failed");
   std::sort(rho.begin(), rho.end());
-  // The empirical quantile, as the smallest value with at least that share at or below it.
+  // The empirical quantile, as the smallest value with at least that share at or below it
+  // (quantile is in (0, 1), checked by both callers, so the ceiling is at least 1).
   const size_t index = std::min(
       rho.size() - 1,
       static_cast<size_t>(std::ceil(quantile * static_cast<double>(rho.size()))) - 1);
-  const double level = rho[quantile <= 0.0 ? 0 : index];
+  const double level = rho[index];
   const std::lock_guard<std::mutex> lock(mutex);
   memo.emplace(key, level);
   return level;
