@@ -11,6 +11,9 @@ sqrt(exploration), so that the tuned value is the same exploration variance per 
 four algorithms' lambda_init (their noise is N(0, lambda_init I) per joint). Its record has the
 keys of a run record (``runs.execute_run``) that the comparison reads: the learning curve of the
 noise-free cost (J of pycma's mean after p = 0..P updates), the final errors and the success.
+It is also a complete run record (``runs.validate_run``; format ``runs.BASELINE_RUN_FORMAT``), so
+that ``pi2kcca reproduce --baselines`` stores, resumes and reports baseline runs as it does the
+four algorithms' (``executors.execute_spec`` dispatches on ``spec.algorithm in BASELINES``).
 
 pycma is an optional extra (``pip install 'pi2kcca[baselines]'``); it is imported only when a
 baseline runs. Its randomness comes from a numpy Generator seeded by the run's seed (pycma's
@@ -27,17 +30,25 @@ import numpy as np
 import pi2kcca
 from pi2kcca.errors import ExperimentError
 from pi2kcca.files import to_jsonable
-from pi2kcca.plan import RunSpec
-from pi2kcca.runs import policy_trajectory, success_record
+from pi2kcca.plan import (
+    BASELINE_LABELS,
+    BASELINE_OPTIONS,
+    BASELINE_POPULATION,
+    BASELINES,
+    RunSpec,
+    baseline_settings,
+)
+from pi2kcca.runs import (
+    BASELINE_RUN_FORMAT,
+    FORMAT_VERSION,
+    policy_trajectory,
+    success_record,
+)
 from pi2kcca.task_files import task_of
 
-# Name -> (label, pycma's CMA_diagonal: True keeps the covariance diagonal throughout).
-BASELINES = {"cma_es": ("CMA-ES (pycma)", False),
-             "sep_cma_es": ("separable CMA-ES (pycma)", True)}
-BASELINE_LABELS = {name: label for name, (label, _) in BASELINES.items()}
 # The options a baseline run takes: the tuned exploration variance, and the population.
-OPTIONS = ("exploration", "n_rollouts")
-DEFAULT_POPULATION = 10  # the four algorithms' default K
+OPTIONS = BASELINE_OPTIONS
+DEFAULT_POPULATION = BASELINE_POPULATION
 
 
 def import_cma():
@@ -51,23 +62,28 @@ def import_cma():
     return cma
 
 
+def _checked(spec: RunSpec) -> tuple[Any, float, int]:
+    """The task, exploration and population of a baseline run; ExperimentError for a bad one."""
+    task = task_of(spec.task)
+    return (task, *baseline_settings(spec.algorithm, dict(spec.options), task))
+
+
+def recorded_options(spec: RunSpec) -> dict[str, Any]:
+    """The ``options`` a baseline run's record holds (what resume compares: a stored run made
+    by another pycma, or with another sigma0 or population, is not this run)."""
+    _, exploration, population = _checked(spec)
+    return _options(spec, exploration, population, import_cma())
+
+
+def _options(spec: RunSpec, exploration: float, population: int, cma) -> dict[str, Any]:
+    return {"algorithm": spec.algorithm, "exploration": exploration,
+            "sigma0": math.sqrt(exploration), "n_rollouts": population,
+            "pycma": cma.__version__, "CMA_diagonal": BASELINES[spec.algorithm][1]}
+
+
 def execute_baseline_run(spec: RunSpec) -> dict[str, Any]:
     """Performs one baseline run (spec.algorithm in BASELINES) and returns its record."""
-    if spec.algorithm not in BASELINES:
-        raise ExperimentError(f"unknown baseline '{spec.algorithm}': expected one of "
-                              + ", ".join(BASELINES))
-    options = dict(spec.options)
-    unknown = sorted(set(options) - set(OPTIONS))
-    if unknown:
-        raise ExperimentError(f"baseline {spec.algorithm} takes the options "
-                              f"{', '.join(OPTIONS)}; got {', '.join(unknown)}")
-    task = task_of(spec.task)
-    exploration = float(options.get("exploration", task.exploration))
-    population = options.get("n_rollouts", DEFAULT_POPULATION)
-    if not (math.isfinite(exploration) and exploration > 0):
-        raise ExperimentError(f"exploration must be a finite number > 0, got {exploration}")
-    if not (isinstance(population, int) and 2 <= population <= 10_000):
-        raise ExperimentError(f"n_rollouts must be an integer in [2, 10000], got {population!r}")
+    task, exploration, population = _checked(spec)
     cma = import_cma()
     from threadpoolctl import threadpool_limits
 
@@ -100,6 +116,9 @@ def _baseline_run(spec: RunSpec, task, exploration: float, population: int, cma)
     best_costs, sigmas = [], []
     tracker = pi2kcca.SuccessTracker(task, population)
     tracker.observe(0, mean)
+    # The mean after p updates for the figures' iterations, as a run record keeps them.
+    wanted = set(spec.snapshot_iterations)
+    snapshots = {"0": mean} if 0 in wanted else {}
     for p in range(1, spec.iterations + 1):
         candidates = es.ask()
         rollouts.run(np.asarray(candidates).reshape(population, *shape))
@@ -112,13 +131,14 @@ def _baseline_run(spec: RunSpec, task, exploration: float, population: int, cma)
         mean = es.mean.reshape(shape).copy()
         curve.append(noise_free(mean))
         tracker.observe(p, mean)
+        if p in wanted:
+            snapshots[str(p)] = mean
     report = task.evaluate(policy_trajectory(task, mean))
     j0, final_cost = curve[0], curve[-1]
     return to_jsonable({
-        "format": "pi2kcca.baseline_run", **spec.settings(),
-        "options": {"exploration": exploration, "sigma0": math.sqrt(exploration),
-                    "n_rollouts": population, "pycma": cma.__version__,
-                    "CMA_diagonal": BASELINES[spec.algorithm][1]},
+        "format": BASELINE_RUN_FORMAT, "format_version": FORMAT_VERSION,
+        "pi2kcca_version": pi2kcca.__version__, **spec.settings(),
+        "options": _options(spec, exploration, population, cma),
         "initial_cost": j0, "final_cost": final_cost,
         "decline_rate": (j0 - final_cost) / j0 if j0 > 0 else None,
         "learning_curve": curve,
@@ -127,9 +147,13 @@ def _baseline_run(spec: RunSpec, task, exploration: float, population: int, cma)
         "end_error_mm": float(report.end_error_mm),
         "within_tolerances": bool(report.within_tolerances),
         "success": success_record(tracker, task),
+        "joint_limit_violations": len(report.joint_limit_violations),
+        "velocity_limit_violations": len(report.velocity_limit_violations),
         "evaluation": report.to_dict(),
         "final_weights": mean,
+        "snapshots": snapshots,
     })
 
 
-__all__ = ["BASELINES", "BASELINE_LABELS", "execute_baseline_run", "import_cma"]
+__all__ = ["BASELINES", "BASELINE_LABELS", "execute_baseline_run", "import_cma",
+           "recorded_options"]

@@ -1,7 +1,8 @@
 """Where the runs of an experiment or a sweep are performed: local worker processes or Ray.
 
-An executor only moves work: it takes RunSpecs, performs each with ``execute_run`` (or another
-picklable function) somewhere, and hands back outcomes as they finish. Everything that must
+An executor only moves work: it takes RunSpecs, performs each with ``execute_spec`` (the four
+algorithms' ``runs.execute_run``, or a baseline's ``baselines.execute_baseline_run``) or another
+picklable function somewhere, and hands back outcomes as they finish. Everything that must
 be the same whichever executor ran the runs lives once, in ``perform_runs``, in the calling
 process: which runs resume reuses, writing each finished run atomically under ``runs/``,
 recording a failed attempt in its own file, retrying it, the progress callbacks and Ctrl-C.
@@ -31,11 +32,11 @@ import traceback
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
-from pi2kcca import runs
+from pi2kcca import baselines, runs
 from pi2kcca.errors import ExperimentError, Interrupted
 from pi2kcca.files import write_json_atomic
 from pi2kcca.output import _HELD_LOCKS
-from pi2kcca.plan import RunSpec
+from pi2kcca.plan import BASELINES, RunSpec
 
 EXECUTORS = ("local", "ray")
 FAILED_FORMAT = "pi2kcca.failed-run"
@@ -54,6 +55,23 @@ class RunsFailed(RuntimeError):
 # --- What a worker does ----------------------------------------------------------------------
 
 
+def execute_spec(spec: RunSpec) -> dict[str, Any]:
+    """Performs one run of a plan: a baseline's (pycma, spec.algorithm in BASELINES) or one of
+    the four algorithms' (``runs.execute_run``). The one place that tells them apart, so that
+    both go through the same workers, files, retries, resume and Ctrl-C."""
+    if spec.algorithm in BASELINES:
+        return baselines.execute_baseline_run(spec)
+    return runs.execute_run(spec)
+
+
+def load_stored(spec: RunSpec, runs_dir: Path) -> dict[str, Any] | None:
+    """``runs.load_stored_run`` for a run of either kind: a baseline's record holds pycma's
+    options (and version) instead of the optimiser's configuration."""
+    if spec.algorithm in BASELINES:
+        return runs.load_stored_run(spec, runs_dir, baselines.recorded_options(spec))
+    return runs.load_stored_run(spec, runs_dir)
+
+
 def attempt(execute: Callable[[RunSpec], dict[str, Any]], spec: RunSpec) -> tuple[str, Any]:
     """Performs one run in a worker: ("ok", record) or ("error", (message, traceback)). Errors
     are caught here, not in the caller, so that one raising run never takes the pool down."""
@@ -65,7 +83,7 @@ def attempt(execute: Callable[[RunSpec], dict[str, Any]], spec: RunSpec) -> tupl
 
 
 class FailOn:
-    """A test hook: performs runs with ``execute_run`` except those whose key (TASK/ALGORITHM/
+    """A test hook: performs runs with ``execute_spec`` except those whose key (TASK/ALGORITHM/
     REPEAT) is listed, which raise RuntimeError, or with ``crash=True`` kill their worker
     process (as a segfault or the out-of-memory killer would). With ``once`` (a file path) the
     failure happens only while that file does not exist, and creates it: a transient failure,
@@ -81,7 +99,7 @@ class FailOn:
                 if self.crash:
                     os._exit(3)
                 raise RuntimeError(f"injected failure of {spec.key}")
-        return runs.execute_run(spec)
+        return execute_spec(spec)
 
 
 def _claim(path: str) -> bool:
@@ -403,12 +421,12 @@ def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bo
     """
     if retries < 0:
         raise ExperimentError(f"retries must be >= 0, got {retries}")
-    execute = execute or runs.execute_run
+    execute = execute or execute_spec
     executor = executor or LocalExecutor()
     records: list[dict[str, Any] | None] = [None] * len(jobs)
     pending = []
     for i, (spec, runs_dir) in enumerate(jobs):
-        stored = runs.load_stored_run(spec, runs_dir) if resume else None
+        stored = load_stored(spec, runs_dir) if resume else None
         if stored is not None:
             records[i] = stored
             # A process killed between storing a run and removing its failed attempt left both.

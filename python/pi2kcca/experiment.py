@@ -84,7 +84,8 @@ def run_experiment(plan: ExperimentPlan, output: str | os.PathLike, workers: int
     on_start(total, already_done) is called once; on_run(record, done, total, reused) after
     each run; on_failure(failure) after each failed attempt. Ctrl-C raises Interrupted after
     the runs in progress are stored (on_interrupt(n) first, n runs in progress; a second
-    Ctrl-C gives them up). ``execute`` replaces ``runs.execute_run`` (a test hook).
+    Ctrl-C gives them up). ``execute`` replaces ``executors.execute_spec`` (``runs.execute_run``
+    or, for the plan's baselines, ``baselines.execute_baseline_run``; a test hook).
     """
     output = Path(output)
     check_output_dir(output)

@@ -32,6 +32,40 @@ MAX_ITERATIONS = 1_000_000
 # Optimiser options that are not plain scalars, or that the runner sets itself.
 _SET_BY_RUNNER = ("algorithm", "seed")
 
+# The baselines (pi2kcca.baselines, issue 14): name -> (label, pycma's CMA_diagonal: True keeps
+# the covariance diagonal throughout). Named here, not in baselines.py, so that a plan can hold
+# their runs without importing pycma's driver (which imports this module).
+BASELINES = {"cma_es": ("CMA-ES (pycma)", False),
+             "sep_cma_es": ("separable CMA-ES (pycma)", True)}
+BASELINE_LABELS = {name: label for name, (label, _) in BASELINES.items()}
+# The options a baseline run takes: the exploration variance (sigma0 = sqrt of it) and the
+# population K. Every other optimiser option is the four algorithms' own (e.g. the KCCA outer
+# loop's), so a plan's baseline runs get only these of its options.
+BASELINE_OPTIONS = ("exploration", "n_rollouts")
+BASELINE_POPULATION = 10  # the four algorithms' default K
+
+
+def baseline_settings(algorithm: str, options: dict[str, Any], task) -> tuple[float, int]:
+    """(exploration, population) of a baseline run with these options on this task: the
+    options' or the task's lambda_init, and their n_rollouts or K = 10. ExperimentError (one
+    line) for an unknown baseline, an option it does not take or a bad value (checked by
+    make_plan once, before any run, and by the run itself)."""
+    if algorithm not in BASELINES:
+        raise ExperimentError(f"unknown baseline '{algorithm}': expected one of "
+                              + ", ".join(BASELINES))
+    unknown = sorted(set(options) - set(BASELINE_OPTIONS))
+    if unknown:
+        raise ExperimentError(f"baseline {algorithm} takes the options "
+                              f"{', '.join(BASELINE_OPTIONS)}; got {', '.join(unknown)}")
+    exploration = float(options.get("exploration", task.exploration))
+    population = options.get("n_rollouts", BASELINE_POPULATION)
+    if not (math.isfinite(exploration) and exploration > 0):
+        raise ExperimentError(f"exploration must be a finite number > 0, got {exploration}")
+    if not (isinstance(population, int) and not isinstance(population, bool)
+            and 2 <= population <= 10_000):
+        raise ExperimentError(f"n_rollouts must be an integer in [2, 10000], got {population!r}")
+    return exploration, population
+
 
 # --- Optimiser options ----------------------------------------------------------------------
 
@@ -156,33 +190,48 @@ class ExperimentPlan:
     seed: int
     options: dict[str, Any]
     figure_iterations: dict[str, int]
+    # pycma's optimisers run beside the four algorithms (reproduce --baselines): the same
+    # tasks, repeats, iterations, K and seed derivation, with only BASELINE_OPTIONS of options.
+    baselines: list[str] = dataclasses.field(default_factory=list)
+
+    def baseline_options(self) -> dict[str, Any]:
+        """The options of the plan a baseline run takes (exploration, n_rollouts)."""
+        return {k: v for k, v in self.options.items() if k in BASELINE_OPTIONS}
 
     def runs(self) -> list[RunSpec]:
         options = tuple(sorted(self.options.items()))
+        baseline_options = tuple(sorted(self.baseline_options().items()))
         out = []
         for task in self.tasks:
             snapshots = (self.figure_iterations[task.name],)
-            for algorithm in self.algorithms:
+            for algorithm in self.algorithms + self.baselines:
+                given = baseline_options if algorithm in BASELINES else options
                 for repeat in range(self.repeats[task.name]):
                     out.append(RunSpec(task, algorithm, repeat,
                                        derive_seed(self.seed, task.name, algorithm, repeat),
-                                       self.iterations[task.name], options, snapshots))
+                                       self.iterations[task.name], given, snapshots))
         return out
 
     def describe(self) -> dict[str, Any]:
-        return to_jsonable({
+        out = {
             "tasks": [t.name for t in self.tasks], "algorithms": self.algorithms,
             "repeats": self.repeats, "iterations": self.iterations, "seed": self.seed,
             "option_overrides": self.options, "figure_iterations": self.figure_iterations,
-        })
+        }
+        if self.baselines:  # only then: a plan without baselines is described as before
+            out["baselines"] = self.baselines
+        return to_jsonable(out)
 
 
 def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | None = None,
               repeats: int | None = None, iterations: int | None = None, seed: int = 0,
               options: dict[str, Any] | None = None,
-              figure_iterations: dict[str, int] | int | None = None) -> ExperimentPlan:
+              figure_iterations: dict[str, int] | int | None = None,
+              baselines: Sequence[str] | None = None) -> ExperimentPlan:
     """The plan of an experiment. Defaults: every preset, the four algorithms, each task's own
-    repeats and iterations (the paper's 20 and 80), the paper's figure iterations."""
+    repeats and iterations (the paper's 20 and 80), the paper's figure iterations, no
+    baselines (``baselines``: some of BASELINES, run with the plan's exploration and
+    n_rollouts only)."""
     sources = [resolve_task(t) for t in (tasks or default_tasks())]
     names = [s.name for s in sources]
     duplicates = sorted({n for n in names if names.count(n) > 1})
@@ -195,6 +244,13 @@ def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | No
                 f"unknown algorithm '{a}'; expected one of {', '.join(ALGORITHMS)}")
     if len(set(algorithms)) != len(algorithms):
         raise ExperimentError("an algorithm is given more than once")
+    baselines = list(baselines or [])
+    for b in baselines:
+        if b not in BASELINES:
+            raise ExperimentError(f"unknown baseline '{b}'; expected one of "
+                                  f"{', '.join(BASELINES)}")
+    if len(set(baselines)) != len(baselines):
+        raise ExperimentError("a baseline is given more than once")
     if repeats is not None and repeats < 1:
         raise ExperimentError(f"repeats must be >= 1, got {repeats}")
     if iterations is not None and iterations < 1:
@@ -234,7 +290,10 @@ def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | No
     for task in built.values():
         for a in algorithms:
             check_options(task, a, options)
-    return ExperimentPlan(sources, algorithms, reps, its, seed, options, figs)
+        for b in baselines:
+            baseline_settings(b, {k: v for k, v in options.items() if k in BASELINE_OPTIONS},
+                              task)
+    return ExperimentPlan(sources, algorithms, reps, its, seed, options, figs, baselines)
 
 
 def check_options(task, algorithm: str, options: dict[str, Any]) -> None:

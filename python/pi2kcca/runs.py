@@ -25,6 +25,8 @@ from pi2kcca.plan import RunSpec, _new_optimizer, config_to_dict
 from pi2kcca.task_files import task_of
 
 RUN_FORMAT = "pi2kcca.run"
+# A run of a baseline (pi2kcca.baselines): the same structure, another optimiser.
+BASELINE_RUN_FORMAT = "pi2kcca.baseline_run"
 # The version of the run records and of the package's other formats, which take it from here
 # (plan.json, results.json, a failed attempt's file).
 FORMAT_VERSION = 1
@@ -216,7 +218,8 @@ def read_run_record(path: Path) -> dict[str, Any] | None:
         record = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return None
-    if not isinstance(record, dict) or record.get("format") != RUN_FORMAT:
+    if not isinstance(record, dict) or record.get("format") not in (RUN_FORMAT,
+                                                                     BASELINE_RUN_FORMAT):
         return None
     try:
         validate_run(record)
@@ -225,10 +228,13 @@ def read_run_record(path: Path) -> dict[str, Any] | None:
     return record
 
 
-def load_stored_run(spec: RunSpec, runs_dir: Path) -> dict[str, Any] | None:
+def load_stored_run(spec: RunSpec, runs_dir: Path,
+                    options: dict[str, Any] | None = None) -> dict[str, Any] | None:
     """The stored record of a run if there is one made with the same settings; None if there is
     none (or it is unreadable, e.g. from a disk that filled up: the run is simply redone).
-    ExperimentError if it was made with other settings, which resume must not mix in."""
+    ExperimentError if it was made with other settings, which resume must not mix in.
+    ``options``: the options the run's record would hold (default: the optimiser's full
+    configuration; a baseline's come from ``baselines.recorded_options``)."""
     path = spec.file(runs_dir)
     record = read_run_record(path)
     if record is None:
@@ -237,7 +243,7 @@ def load_stored_run(spec: RunSpec, runs_dir: Path) -> dict[str, Any] | None:
     # The library's version and the optimiser's full configuration count too: a stored run
     # from another version, or made when a default was different, is not this run.
     expected["pi2kcca_version"] = pi2kcca.__version__
-    expected["options"] = config_to_dict(_new_optimizer(
+    expected["options"] = options if options is not None else config_to_dict(_new_optimizer(
         task_of(spec.task), spec.algorithm, spec.seed, dict(spec.options)).config)
     for key, value in expected.items():
         if record.get(key) != value:
