@@ -523,10 +523,17 @@ def _reproduce(args: argparse.Namespace, argv: list[str]) -> int:
 
     out = _Output(args)
     options = _options_of(args, args.option_names)
+    baselines = None
+    if getattr(args, "baselines", False):
+        from pi2kcca.baselines import BASELINES, import_cma
+
+        import_cma()  # before any run: a missing pycma is one clear line, not 2 x N failures
+        baselines = list(BASELINES)
     plan = make_plan(tasks=_list(args.tasks, "--tasks"),
                      algorithms=_list(args.algorithms, "--algorithms"),
                      repeats=args.repeats, iterations=args.iterations, seed=args.seed,
-                     options=options, figure_iterations=_figure_iterations(args.figure_iteration))
+                     options=options, figure_iterations=_figure_iterations(args.figure_iteration),
+                     baselines=baselines)
     output = Path(args.output)
     check_output_dir(output)
     # Held over the whole command, the report included: one writer per folder.
@@ -549,15 +556,25 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
     executor = _executor(args, len(plan.runs()))
     n_rollouts = rollouts_per_iteration(plan.options)
     for source in plan.tasks:
-        big = large_task_note(task_of(source), n_rollouts, len(plan.algorithms))
+        big = large_task_note(task_of(source), n_rollouts,
+                              len(plan.algorithms) + len(plan.baselines))
         if big:
             print(f"pi2kcca: note: {big}", file=sys.stderr)
+    own = sorted(set(plan.options) - set(plan.baseline_options()))
+    if plan.baselines and own:
+        # E.g. --kcca-components or --paper-reading: options of the four algorithms, which a
+        # pycma run has no use for (plan.BASELINE_OPTIONS).
+        out.note("pi2kcca: note: the baselines take only --exploration and --n-rollouts of the "
+                 f"optimiser options; {', '.join(_flag(n) for n in own)} apply to the four "
+                 "algorithms only")
     started = time.perf_counter()
     bar = None
 
     def on_start(total: int, reused: int) -> None:
         nonlocal bar
         n_tasks, n_alg = len(plan.tasks), len(plan.algorithms)
+        baselines = (f" + {_plural(len(plan.baselines), 'baseline')}" if plan.baselines
+                     else "")
         where = (_plural(min(workers, max(total - reused, 1)), "worker process",
                          "worker processes")
                  if executor.name == "local" else executor.describe())
@@ -565,7 +582,7 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
         per_task = (_plural(repeats[0], "repeat") if len(repeats) == 1
                     else "repeats " + "/".join(str(r) for r in repeats))
         out.note(f"pi2kcca reproduce: {_plural(total, 'run')} ({_plural(n_tasks, 'task')} x "
-                 f"{_plural(n_alg, 'algorithm')} x {per_task}), "
+                 f"{_plural(n_alg, 'algorithm')}{baselines} x {per_task}), "
                  + (f"{reused} already done, " if reused else "") + f"{where} -> {output}")
         out.event("start", total=total, reused=reused, workers=workers, output=str(output),
                   plan=plan.describe())
@@ -1172,6 +1189,13 @@ def build_parser() -> argparse.ArgumentParser:
                            "(docs/simulation.md; needs pi2kcca[simulation])")
     reproduce.add_argument("--resume", action="store_true",
                            help="keep the runs already stored in OUTPUT/runs/ and do the rest")
+    reproduce.add_argument("--baselines", action="store_true",
+                           help="also run pycma's CMA-ES and separable CMA-ES on every task and "
+                           "repeat (the same iterations, roll-outs per iteration K as popsize, "
+                           "seed derivation and the task's exploration as sigma0^2; of the "
+                           "optimiser options only --exploration and --n-rollouts reach them) "
+                           "and put them beside the four algorithms in the report, not in the "
+                           "paper's ordering (needs pip install 'pi2kcca[baselines]')")
     reproduce.add_argument("--figure-iteration", nargs="+", metavar="N|TASK=N",
                            help="the iteration whose policies the joint-trajectory figure "
                            "shows (default: the paper's 35, 50 and 60; the last iteration for "

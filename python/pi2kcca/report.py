@@ -21,7 +21,7 @@ import numpy as np
 from pi2kcca.executors import init_worker, pool_context
 from pi2kcca.files import to_jsonable, write_json_atomic, write_text_atomic
 from pi2kcca.paper import ALGORITHM_LABELS, PAPER_NUMBERS
-from pi2kcca.plan import outer_loop_reading
+from pi2kcca.plan import BASELINE_LABELS, outer_loop_reading
 from pi2kcca.results import write_results
 from pi2kcca.runs import policy_trajectory
 from pi2kcca.task_files import TaskSource, task_of
@@ -83,6 +83,22 @@ def best_run(results: dict[str, Any], task: str, algorithm: str) -> dict[str, An
     return min(runs_of(results, task, algorithm), key=lambda r: r["final_cost"])
 
 
+def baselines_of(results: dict[str, Any]) -> list[str]:
+    """The baselines the experiment ran beside the four algorithms (reproduce --baselines)."""
+    return list(results["plan"].get("baselines", []))
+
+
+def baseline_label(name: str) -> str:
+    """A baseline's row label in report.md: marked, so that it is not read as the paper's."""
+    return f"baseline: {BASELINE_LABELS.get(name, name)}"
+
+
+def baseline_rows(results: dict[str, Any], name: str) -> list[tuple[str, dict[str, Any]]]:
+    """(baseline, its statistics) of a task, in the plan's order; none without baselines."""
+    stats = results["summary"][name].get("baselines", {})
+    return [(b, stats[b]) for b in baselines_of(results) if b in stats]
+
+
 # --- Files --------------------------------------------------------------------------------
 
 
@@ -140,13 +156,19 @@ def _figure_jobs(results: dict[str, Any], output: Path) -> list[tuple[str, dict[
             "weights": top["final_weights"],
             "title": f"{name}: the best run ({ALGORITHM_LABELS.get(top['algorithm'])}, "
                      f"repeat {top['repeat']}) after {iterations} iterations"}))
+        curves = {a: np.array([r["learning_curve"] for r in runs_of(results, name, a)],
+                              dtype=float) for a in algorithms}
+        # The baselines' curves too, keyed by their labels (the figure's legend shows the key
+        # of a curve it has no label of its own for).
+        curves.update({BASELINE_LABELS[b]: np.array(
+            [r["learning_curve"] for r in runs_of(results, name, b)], dtype=float)
+            for b in baselines_of(results)})
         jobs.append(("learning_curves", {
             "path": output / files["learning_curves"],
-            "curves": {a: np.array([r["learning_curve"] for r in runs_of(results, name, a)],
-                                   dtype=float) for a in algorithms},
+            "curves": curves,
             "title": f"{name}: learning curves{cf('learning_figure')}",
             "subtitle": f"noise-free cost of the mean after each iteration, {repeats} repeats "
-                        "per algorithm"}))
+                        "per algorithm" + (" and baseline" if baselines_of(results) else "")}))
         statistics = outer_loop_statistics_of_task(results, name)
         if statistics:
             jobs.append(("outer_loop", {
@@ -279,12 +301,12 @@ def export_policy(task, weights, directory: str | os.PathLike, meta: dict[str, A
 
 
 def write_learned(results: dict[str, Any], output: str | os.PathLike) -> list[Path]:
-    """The best repeat's learned DMP and trajectory per task and algorithm."""
+    """The best repeat's learned DMP and trajectory per task and algorithm (and baseline)."""
     output = Path(output)
     written = []
     for name in results["plan"]["tasks"]:
         task = task_of_results(results, name)
-        for a in results["plan"]["algorithms"]:
+        for a in results["plan"]["algorithms"] + baselines_of(results):
             run = best_run(results, name, a)
             directory = output / learned_dir(name, a)
             export_policy(task, run["final_weights"], directory,
@@ -304,8 +326,9 @@ def write_csv(results: dict[str, Any], output: str | os.PathLike) -> list[Path]:
              "success_rate", "median_rollouts_to_success", "paper_final_cost_best",
              "paper_average_decline_rate"]]
     for name, s in results["summary"].items():
-        for a, st in s["algorithms"].items():
-            paper = (s["paper"] or {}).get(a, {})
+        # The baselines' rows after the four algorithms' (no paper values: not in the paper).
+        for a, st in [*s["algorithms"].items(), *s.get("baselines", {}).items()]:
+            paper = (s["paper"] or {}).get(a, {}) if a in s["algorithms"] else {}
             rows.append([name, a, st["repeats"], results["plan"]["iterations"][name], st["best"],
                          st["q1"], st["median"], st["q3"], st["mean"], st["worst"],
                          st["average_decline_rate"], st["median_max_via_error_mm"],
@@ -403,6 +426,12 @@ def task_section(results: dict[str, Any], name: str) -> list[str]:
         lines.append(f"| {MD_LABELS.get(a, a)} | {_paper_cost(s['paper'], a)} | "
                      f"{sci(st['best'])} | {sci(st['median'])} | {sci(st['q1'])} – "
                      f"{sci(st['q3'])} | {via_err} | {st['best_run_end_error_mm']:.2f} |")
+    for b, st in baseline_rows(results, name):
+        via_err = ", ".join(f"{e:.2f}" for e in st["best_run_via_errors_mm"]) or "—"
+        lines.append(f"| {baseline_label(b)} | not in the paper | {sci(st['best'])} | "
+                     f"{sci(st['median'])} | {sci(st['q1'])} – {sci(st['q3'])} | {via_err} | "
+                     f"{st['best_run_end_error_mm']:.2f} |")
+    lines += baselines_sentence(results, name)
     lines += ["", ordering_line(s, "best", "best of the repeats"),
               ordering_line(s, "median", "median of the repeats")]
     caveat = unlike_paper(results, name)
@@ -432,6 +461,31 @@ def task_section(results: dict[str, Any], name: str) -> list[str]:
     return lines
 
 
+def baselines_sentence(results: dict[str, Any], name: str) -> list[str]:
+    """What the baseline rows of a task are (Markdown lines; none without baselines): pycma's
+    version, its population K and sigma0, read from the runs themselves."""
+    rows = baseline_rows(results, name)
+    if not rows:
+        return []
+    runs = [r for b, _ in rows for r in runs_of(results, name, b)]
+
+    def values(key: str) -> str:
+        found = sorted({r["options"].get(key) for r in runs}, key=str)
+        return ", ".join(f"{v:g}" if isinstance(v, (int, float)) else str(v) for v in found)
+
+    names = " and ".join(BASELINE_LABELS.get(b, b) for b, _ in rows)
+    return ["", (f"*Baselines* (`--baselines`, not in the paper): {names}, pycma "
+             f"{values('pycma')} (`cma.CMAEvolutionStrategy`; the separable one keeps its "
+             "covariance diagonal, `CMA_diagonal`), each treating the D x M weights as one "
+             f"vector: every iteration it draws popsize K = {values('n_rollouts')} candidates, "
+             "the same roll-outs per iteration as the four algorithms, costed by the same J, "
+             "starting at the demonstration's weights with step size sigma0 = "
+             f"sqrt(lambda_init) = {values('sigma0')}; the same repeats, iterations and seed "
+             "derivation, and the task's defaults, as for the four algorithms (no tuning). "
+             "Their final cost is J of pycma's mean. The paper's values and its ordering "
+             "concern the four algorithms only.")]
+
+
 def _space(info: dict[str, Any]) -> str:
     if info.get("cost_space", "joint") == "task":
         return "task space (via and end points for the tool, docs/tasks.md)"
@@ -457,8 +511,11 @@ def success_sentence(results: dict[str, Any], name: str) -> str:
 def success_table(results: dict[str, Any], name: str) -> list[str]:
     lines = ["| algorithm | success rate | median roll-outs to success | median via error, mm | "
              "median end error, mm |", "|---|---:|---:|---:|---:|"]
-    for a, st in results["summary"][name]["algorithms"].items():
-        lines.append(f"| {MD_LABELS.get(a, a)} | {st['successes_at_end']}/{st['repeats']} | "
+    rows = [(MD_LABELS.get(a, a), st)
+            for a, st in results["summary"][name]["algorithms"].items()]
+    rows += [(baseline_label(b), st) for b, st in baseline_rows(results, name)]
+    for label, st in rows:
+        lines.append(f"| {label} | {st['successes_at_end']}/{st['repeats']} | "
                      f"{rollouts_text(st)} | {st['median_max_via_error_mm']:.2f} | "
                      f"{st['median_end_error_mm']:.2f} |")
     return lines
@@ -503,6 +560,10 @@ def summary_table(results: dict[str, Any]) -> list[str]:
             lines.append(f"| {first if i == 0 else ''} | {MD_LABELS.get(a, a)} | {paper} | "
                          f"{sci(st['best'])} | {sci(st['median'])} | "
                          f"{st['successes_at_end']}/{st['repeats']} | {rollouts_text(st)} |")
+        for b, st in baseline_rows(results, name):
+            lines.append(f"| | {baseline_label(b)} | — | {sci(st['best'])} | "
+                         f"{sci(st['median'])} | {st['successes_at_end']}/{st['repeats']} | "
+                         f"{rollouts_text(st)} |")
         verdict = {True: "reproduced", False: "not reproduced", None: "not checked"}
         caveat = unlike_paper(results, name)
         verdicts.append(f"{name}: {verdict[s['ordering_reproduced_best']]} on the best, "
@@ -510,6 +571,10 @@ def summary_table(results: dict[str, Any]) -> list[str]:
                         + (f" (with {caveat})" if caveat else ""))
     lines += ["", f"The paper's ordering {ORDERING_TEXT} in final cost: "
               + "; ".join(verdicts) + "."]
+    if baselines_of(results):
+        lines += ["", ("Rows marked *baseline* are pycma's optimisers on the same tasks and "
+                       "budget (see each task's section); they are not in the paper's tables "
+                       "nor in its ordering.")]
     return lines
 
 
@@ -548,8 +613,10 @@ def report_markdown(results: dict[str, Any], command: str | None = None) -> str:
     lines += ["## Files", "",
               "- `results.json`: every run (learning curve, final cost, decline rate, via and end "
               "errors, optimiser history, options, seed), the tasks, the summaries, versions;",
-              "- `runs/TASK/ALGORITHM/repeat-NNN.json`: each run as it finished (what "
-              "`--resume` reuses);",
+              ("- `runs/TASK/ALGORITHM/repeat-NNN.json`: each run as it finished (what "
+               "`--resume` reuses)"
+               + (", the baselines' under `runs/TASK/BASELINE/`" if baselines_of(results)
+                  else "") + ";"),
               "- `summary.csv`, `runs.csv`, `learning_curves.csv`: the same numbers as tables;",
               "- `figures/`: the figures above;",
               "- `learned/TASK/ALGORITHM/`: the best repeat's learned DMP (`dmp.json`) and its "
@@ -805,18 +872,29 @@ def write_all(results: dict[str, Any], output: str | os.PathLike, command: str |
 def console_summary(results: dict[str, Any]) -> str:
     """The best final cost per task and algorithm beside the paper's, for a terminal."""
     lines = []
+    # Wider names only with baselines (pycma's labels are longer): the table is otherwise as
+    # before.
+    width = max([14] + [len(BASELINE_LABELS.get(b, b)) + 1 for b in baselines_of(results)])
     for name, s in results["summary"].items():
         lines.append(f"{name}:")
-        lines.append(f"  {'algorithm':<14}{'best':>12}{'median':>12}{'paper':>12}"
+        lines.append(f"  {'algorithm':<{width}}{'best':>12}{'median':>12}{'paper':>12}"
                      f"{'decline':>10}{'paper':>8}{'success':>9}{'roll-outs':>11}")
         for a, st in s["algorithms"].items():
             paper = (s["paper"] or {}).get(a)
             lines.append(
-                f"  {ALGORITHM_LABELS.get(a, a):<14}{sci(st['best']):>12}{sci(st['median']):>12}"
+                f"  {ALGORITHM_LABELS.get(a, a):<{width}}{sci(st['best']):>12}"
+                f"{sci(st['median']):>12}"
                 f"{sci(paper['best']) if paper else '-':>12}"
                 f"{percent(st['average_decline_rate']):>10}"
                 f"{percent(paper['average_decline_rate']) if paper else '-':>8}"
                 f"{str(st['successes_at_end']) + '/' + str(st['repeats']):>9}"
+                f"{rollouts_text(st, short=True):>11}")
+        for b, st in s.get("baselines", {}).items():
+            # pycma's optimisers beside the four (reproduce --baselines): not in the paper.
+            lines.append(
+                f"  {BASELINE_LABELS.get(b, b):<{width}}{sci(st['best']):>12}"
+                f"{sci(st['median']):>12}{'-':>12}{percent(st['average_decline_rate']):>10}"
+                f"{'-':>8}{str(st['successes_at_end']) + '/' + str(st['repeats']):>9}"
                 f"{rollouts_text(st, short=True):>11}")
         verdict = s["ordering_reproduced_best"]
         if verdict is not None:

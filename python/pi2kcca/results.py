@@ -59,6 +59,13 @@ DEFINITIONS = {
     "q1, median, q3": "quartiles of the final cost over the repeats (numpy linear percentiles)",
     "average_decline_rate": "mean decline rate over the repeats (the paper's Table 5)",
 }
+# Only in the results of a plan with baselines (reproduce --baselines), which are otherwise
+# as before.
+BASELINES_DEFINITION = (
+    "summary.TASK.baselines: the same statistics for pycma's CMA-ES and separable CMA-ES "
+    "(pi2kcca.baselines) on the same task, repeats, iterations and roll-outs per iteration K "
+    "(pycma's popsize), from the demonstration's weights with sigma0 = sqrt(exploration); "
+    "not part of the paper's tables nor of its ordering")
 
 
 # --- Aggregation ------------------------------------------------------------------------------
@@ -134,13 +141,22 @@ def aggregate(plan: ExperimentPlan, records: Sequence[dict[str, Any]]) -> dict[s
         summary[source.name] = {
             "algorithms": stats,
             "paper": paper,
+            # Of the four algorithms only: the baselines are beside them, not in the ordering.
             "ordering_reproduced_best": paper_ordering_reproduced(stats, "best"),
             "ordering_reproduced_median": paper_ordering_reproduced(stats, "median"),
         }
+        if plan.baselines:
+            summary[source.name]["baselines"] = {
+                b: summarise([r for r in records
+                              if r["task"] == source.name and r["algorithm"] == b])
+                for b in plan.baselines}
+    definitions = dict(DEFINITIONS)
+    if plan.baselines:
+        definitions["baselines"] = BASELINES_DEFINITION
     return {
         "format": RESULTS_FORMAT, "format_version": FORMAT_VERSION,
         "versions": versions(),
-        "definitions": DEFINITIONS,
+        "definitions": definitions,
         "paper": {"source": tables["source"], "note": tables["note"]},
         "plan": plan.describe(),
         "default_options": to_jsonable(optimizer_option_defaults()),
@@ -185,19 +201,26 @@ def validate_results(results: dict[str, Any]) -> None:
         if not isinstance(t, str):
             raise ValueError(f"plan.tasks: expected task names, got {t!r:.60}")
         need(repeats, t, int, "plan.repeats")
+    baselines = plan.get("baselines", [])
+    if not isinstance(baselines, list):
+        raise ValueError(  # noqa: TRY004  (the file's content, not an argument)
+            f"plan.baselines: expected a list, got {baselines!r:.60}")
     runs = need(results, "runs", list, "results")
-    expected = sum(repeats[t] for t in tasks) * len(algorithms)
+    expected = sum(repeats[t] for t in tasks) * (len(algorithms) + len(baselines))
     if len(runs) != expected:
         raise ValueError(f"runs: {len(runs)} records, expected {expected}")
     for i, run in enumerate(runs):
         validate_run(run, f"runs[{i}]")
     summary = need(results, "summary", dict, "results")
     for t in tasks:
-        stats = need(need(summary, t, dict, "summary"), "algorithms", dict, f"summary.{t}")
-        for a in algorithms:
-            s = need(stats, a, dict, f"summary.{t}.algorithms")
-            for key in ("best", "median", "q1", "q3"):
-                need(s, key, number, f"summary.{t}.algorithms.{a}")
-            if not s["q1"] <= s["median"] <= s["q3"] or s["best"] > s["q1"]:
-                raise ValueError(f"summary.{t}.algorithms.{a}: quartiles out of order")
+        task_summary = need(summary, t, dict, "summary")
+        groups = [("algorithms", algorithms)] + ([("baselines", baselines)] if baselines else [])
+        for group, names in groups:
+            stats = need(task_summary, group, dict, f"summary.{t}")
+            for a in names:
+                s = need(stats, a, dict, f"summary.{t}.{group}")
+                for key in ("best", "median", "q1", "q3"):
+                    need(s, key, number, f"summary.{t}.{group}.{a}")
+                if not s["q1"] <= s["median"] <= s["q3"] or s["best"] > s["q1"]:
+                    raise ValueError(f"summary.{t}.{group}.{a}: quartiles out of order")
         need(need(results, "tasks", dict, "results"), t, dict, "tasks")
