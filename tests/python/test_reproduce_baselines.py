@@ -281,3 +281,23 @@ def test_pi2kcca_report_redraws_a_folder_with_baselines(folder, tmp_path, capsys
     assert cli.main(["report", str(copy)]) == 0
     assert (copy / "report.md").read_text(encoding="utf-8") == (
         folder / "report.md").read_text(encoding="utf-8")
+
+
+def test_a_failing_baseline_run_is_retried_by_the_same_machinery(folder, tmp_path):
+    # FailOn performs runs with executors.execute_spec: a baseline key fails once (its failed
+    # attempt is written, then removed by the retry's success) and the retry gives the record
+    # the fixture's experiment stored.
+    from pi2kcca import experiment
+
+    plan = make_plan(tasks=[TASK], algorithms=["pi2"], repeats=2, iterations=3,
+                     baselines=["cma_es"])
+    key = f"{TASK}/cma_es/1"
+    failures = []
+    results = experiment.run_experiment(
+        plan, tmp_path / "out", workers=1, on_failure=failures.append,
+        execute=executors.FailOn([key], once=str(tmp_path / "once")))
+    assert [f["key"] for f in failures] == [key] and not failures[0]["final"]
+    stored = run_file(tmp_path / "out", "cma_es", 1)
+    assert not stored.with_name("repeat-001.failed.json").exists()
+    assert load(stored) == load(run_file(folder, "cma_es", 1))
+    assert [r["algorithm"] for r in results["runs"]] == ["pi2", "pi2", "cma_es", "cma_es"]
