@@ -133,6 +133,30 @@ void bind_cost(py::module_& m) {
             return to_numpy(costs);
           },
           py::arg("rollouts"), "Per-step costs of every roll-out of a batch (K, N).")
+      .def_property_readonly(
+          "supports_per_joint", &Cost::supports_per_joint,
+          "Whether the cost is a sum of per-joint terms that it reports per step "
+          "(evaluate_per_joint; what the optimiser's credit 'per_joint' needs).")
+      .def(
+          "evaluate_per_joint",
+          [](const Cost& c, const Trajectory& t) { return to_numpy(c.evaluate_per_joint(t)); },
+          py::arg("trajectory"),
+          "Per-joint per-step costs of one trajectory (D, N); summed over the joints they are "
+          "evaluate()'s, to rounding. ValueError unless supports_per_joint.")
+      .def(
+          "evaluate_batch_per_joint",
+          [](const Cost& c, Shared<DmpRollout>& r) {
+            const py::ssize_t K = r.batch_size(), D = c.n_dofs(), N = c.n_steps();
+            RowMatrixXd costs(K, D * N);
+            locked(r, [&](const DmpRollout& rollouts) { c.evaluate_per_joint(rollouts, costs); });
+            py::array_t<double> out({K, D, N});  // row k of K x (D N) is (D, N) in C order
+            std::copy(costs.data(), costs.data() + costs.size(), out.mutable_data());
+            return out;
+          },
+          py::arg("rollouts"),
+          "Per-joint per-step costs of every roll-out of a batch (K, D, N): what "
+          "Optimizer.tell() takes with credit 'per_joint'. ValueError unless "
+          "supports_per_joint.")
       .def(
           "total", [](const Cost& c, const Trajectory& t) { return c.evaluate(t).sum(); },
           py::arg("trajectory"), "J, the cost of one trajectory.")

@@ -74,6 +74,23 @@ auto state_batch(Get get) {
   };
 }
 
+// Credit 'per_joint': one matrix per joint's update (get(joint_update(d)), rows x cols) as a
+// (D, rows, cols) array, read with the lock held.
+template <typename Get>
+py::object per_joint_stack(SharedOptimizer& o, Get get) {
+  const int dofs = o.n_dofs();
+  const std::vector<RowMatrixXd> parts = locked(o, [&](Optimizer& opt) {
+    std::vector<RowMatrixXd> out;
+    for (int d = 0; d < dofs; ++d) out.push_back(get(opt.joint_update(d)));
+    return out;
+  });
+  const py::ssize_t rows = parts[0].rows(), cols = parts[0].cols();
+  py::array_t<double> out({static_cast<py::ssize_t>(dofs), rows, cols});
+  for (int d = 0; d < dofs; ++d)
+    Eigen::Map<RowMatrixXd>(out.mutable_data() + d * rows * cols, rows, cols) = parts[d];
+  return std::move(out);
+}
+
 }  // namespace
 
 void bind_pi2(py::module_& m) {
@@ -188,19 +205,17 @@ void bind_pi2(py::module_& m) {
           "step_size_decay s every update).")
       .def_property(
           "cost_to_go",
-          [](const OptimizerConfig& c) {
-            return c.cost_to_go == CostToGo::kPerStep ? "per_step" : "total";
-          },
-          [](OptimizerConfig& c, const std::string& v) {
-            if (v == "per_step")
-              c.cost_to_go = CostToGo::kPerStep;
-            else if (v == "total")
-              c.cost_to_go = CostToGo::kTotal;
-            else
-              fail("cost_to_go must be 'per_step' or 'total', got '", v, "'");
-          },
+          [](const OptimizerConfig& c) { return cost_to_go_name(c.cost_to_go); },
+          [](OptimizerConfig& c, const std::string& v) { c.cost_to_go = parse_cost_to_go(v); },
           "step(): S of Eq. (3) per step ('per_step', the paper's) or the roll-out's total cost "
           "at every step ('total': reward-weighted averaging on J).")
+      .def_property(
+          "credit", [](const OptimizerConfig& c) { return credit_name(c.credit); },
+          [](OptimizerConfig& c, const std::string& v) { c.credit = parse_credit(v); },
+          "Whose costs credit each joint's update: 'shared' (the summed costs for every joint, "
+          "the paper's) or 'per_joint' (joint d's update from its own costs, Eqs. (3)-(5) and "
+          "(7) per joint; for costs that are sums of per-joint terms, e.g. ViaPointCost; tell() "
+          "then takes (K, D, N) or (K, D) costs).")
       .def_readwrite("step_size_target", &OptimizerConfig::step_size_target,
                      "success_rule: the fraction of successful updates at which s stays put, "
                      "in (0, 1).")
@@ -351,16 +366,41 @@ void bind_pi2(py::module_& m) {
           "tell",
           [](SharedOptimizer& o, const py::object& costs, std::optional<double> noise_free_cost) {
             const Array a = as_array(costs, "costs");
+            const double j = noise_free_cost.value_or(std::numeric_limits<double>::quiet_NaN());
+            const py::ssize_t K = o.n_rollouts(), D = o.n_dofs(), N = o.n_steps();
+            auto shape = [&] {
+              std::string text = "(";
+              for (py::ssize_t i = 0; i < a.ndim(); ++i)
+                text += (i ? ", " : "") + std::to_string(a.shape(i));
+              return text + (a.ndim() == 1 ? ",)" : ")");
+            };
             RowMatrixXd c;
+            if (o.config().credit == Credit::kPerJoint) {
+              // (K, D, N) in C order is the K x (D N) matrix of Optimizer::tell_per_joint.
+              const bool per_step = a.ndim() == 3 && a.shape(0) == K && a.shape(1) == D &&
+                                    a.shape(2) == N;
+              const bool totals = a.ndim() == 2 && a.shape(0) == K && a.shape(1) == D;
+              if (!per_step && !totals)
+                fail("costs with credit 'per_joint' must be (K, D, N) = (", K, ", ", D, ", ", N,
+                     ") per joint and step or (K, D) = (", K, ", ", D,
+                     ") per-joint totals, got shape ", shape());
+              c = Eigen::Map<const RowMatrixXd>(a.data(), K, per_step ? D * N : D);
+              locked_without_gil(o, [&](Optimizer& opt) { opt.tell_per_joint(c, j); });
+              return;
+            }
+            if (a.ndim() == 3)
+              fail("costs must have shape (K, N) = (", K, ", ", N, ") per time step or (K,) = (",
+                   K, ",) totals, got ", shape(), "; (K, D, N) per-joint costs need credit "
+                   "'per_joint'");
             if (a.ndim() == 1)
               c = Eigen::Map<const Eigen::VectorXd>(a.data(), a.shape(0));
             else
               c = to_matrix(costs, "costs");
-            const double j = noise_free_cost.value_or(std::numeric_limits<double>::quiet_NaN());
             locked_without_gil(o, [&](Optimizer& opt) { opt.tell(c, j); });
           },
           py::arg("costs"), py::arg("noise_free_cost") = py::none(),
-          "costs: (K, N) per time step or (K,) totals; noise_free_cost: J of the current mean.")
+          "costs: (K, N) per time step or (K,) totals; with credit 'per_joint' (K, D, N) per "
+          "joint and step or (K, D) per-joint totals. noise_free_cost: J of the current mean.")
       .def(
           "step",
           [](SharedOptimizer& o) { locked_without_gil(o, [](Optimizer& opt) { opt.step(); }); },
@@ -429,15 +469,40 @@ void bind_pi2(py::module_& m) {
                              "Per-step costs of the last tell() (K, N).")
       .def_property_readonly(
           "cost_to_go",
-          state_array([](const Optimizer& o) { return o.last_update().cost_to_go(); }),
-          "S of Eq. (3) of the last update (K, N).")
-      .def_property_readonly("elites", [](SharedOptimizer& o) {
-        return locked(o, [](Optimizer& opt) { return opt.last_update().elites(); });
-      })
+          [](SharedOptimizer& o) -> py::object {
+            if (o.config().credit == Credit::kShared)
+              return to_numpy(locked(o, [](Optimizer& opt) -> RowMatrixXd {
+                return opt.last_update().cost_to_go();
+              }));
+            return per_joint_stack(o, [](const Pi2Update& u) { return u.cost_to_go(); });
+          },
+          "S of Eq. (3) of the last update (K, N); with credit 'per_joint' each joint's own "
+          "(D, K, N).")
+      .def_property_readonly(
+          "elites",
+          [](SharedOptimizer& o) -> py::object {
+            if (o.config().credit == Credit::kShared)
+              return py::cast(locked(o, [](Optimizer& opt) { return opt.last_update().elites(); }));
+            const int dofs = o.n_dofs();
+            return py::cast(locked(o, [&](Optimizer& opt) {
+              std::vector<std::vector<int>> out;
+              for (int d = 0; d < dofs; ++d) out.push_back(opt.joint_update(d).elites());
+              return out;
+            }));
+          },
+          "The roll-outs of the last update's elites, best first (K_e); with credit "
+          "'per_joint' one list per joint, by the joint's own total.")
       .def_property_readonly(
           "probabilities",
-          state_array([](const Optimizer& o) { return o.last_update().probabilities(); }),
-          "P of Eq. (5) of the last update, elites x steps (K_e, N).")
+          [](SharedOptimizer& o) -> py::object {
+            if (o.config().credit == Credit::kShared)
+              return to_numpy(locked(o, [](Optimizer& opt) -> RowMatrixXd {
+                return opt.last_update().probabilities();
+              }));
+            return per_joint_stack(o, [](const Pi2Update& u) { return u.probabilities(); });
+          },
+          "P of Eq. (5) of the last update, elites x steps (K_e, N); with credit 'per_joint' "
+          "each joint's own (D, K_e, N), row e of joint d for roll-out elites[d][e].")
       .def_property_readonly(
           "history",
           [](SharedOptimizer& o) {

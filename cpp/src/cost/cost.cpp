@@ -38,6 +38,40 @@ CostBreakdown Cost::breakdown(const Trajectory& t) const {
   return parts;
 }
 
+void Cost::require_per_joint() const {
+  if (!supports_per_joint())
+    fail(name(), " cannot report per-joint costs: ", per_joint_refusal());
+}
+
+void Cost::evaluate_per_joint(const DmpRollout& rollouts, Eigen::Ref<RowMatrixXd> costs) const {
+  require_per_joint();
+  require(rollouts.n_dofs() == n_dofs(), "the roll-outs have ", rollouts.n_dofs(),
+          " joints, the cost ", n_dofs());
+  require(rollouts.n_steps() == n_steps(), "the roll-outs have ", rollouts.n_steps(),
+          " steps, the cost ", n_steps());
+  require(costs.cols() == n_dofs() * n_steps() && costs.rows() <= rollouts.batch_size(),
+          "per-joint costs must be (K, D N) with K <= ", rollouts.batch_size(), " and D N = ",
+          n_dofs(), " x ", n_steps());
+  evaluate_joint_rows(rollouts.positions(), rollouts.velocities(), rollouts.accelerations(),
+                      rollouts.forcing(), static_cast<int>(costs.rows()), costs.data(),
+                      costs.outerStride());
+}
+
+RowMatrixXd Cost::evaluate_per_joint(const Trajectory& t) const {
+  require_per_joint();
+  check_trajectory(t);
+  RowMatrixXd costs(n_dofs(), n_steps());  // row-major: row d at d N, as one roll-out's row
+  evaluate_joint_rows(t.positions, t.velocities, t.accelerations, t.forcing, 1, costs.data(),
+                      costs.size());
+  return costs;
+}
+
+void Cost::evaluate_joint_rows(const RowMatrixXd&, const RowMatrixXd&, const RowMatrixXd&,
+                               const RowMatrixXd&, int, double*, Eigen::Index) const {
+  require_per_joint();  // a cost that claims per-joint terms must implement them
+  fail(name(), " says it supports per-joint costs but does not implement evaluate_joint_rows");
+}
+
 namespace detail {
 
 void add_immediate_parts(int steps, int dofs, int columns, const double* ydd, const double* af,

@@ -76,6 +76,26 @@ PI2KCCA_HOT_LOOP void immediate_costs_kernel(int steps, int rollouts, int dofs, 
   }
 }
 
+// Eq. (17)'s immediate cost per joint, 0.5 (w_acc ydd_d^2 + w_f a_f,d^2), of every step but the
+// last (0), for `rollouts` roll-outs: joint d of roll-out k at costs + k stride + d steps.
+PI2KCCA_HOT_LOOP void joint_immediate_costs(int steps, int rollouts, int dofs, int columns,
+                                            const double* __restrict ydd,
+                                            const double* __restrict af, double w_acc,
+                                            double w_f, double* __restrict costs,
+                                            std::ptrdiff_t stride) {
+  for (int k = 0; k < rollouts; ++k)
+    for (int d = 0; d < dofs; ++d) {
+      double* __restrict row = costs + k * stride + static_cast<std::ptrdiff_t>(d) * steps;
+      const double* __restrict a = ydd + k * dofs + d;
+      const double* __restrict f = af + k * dofs + d;
+      for (int n = 0; n + 1 < steps; ++n) {
+        const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(n) * columns;
+        row[n] = w_acc * (a[at] * a[at]) + w_f * (f[at] * f[at]);
+      }
+      row[steps - 1] = 0.0;
+    }
+}
+
 }  // namespace
 
 namespace detail {
@@ -119,6 +139,32 @@ void ViaPointCost::evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd,
     }
     row[steps - 1] += weights_.end * end;
     if (parts) parts->end += weights_.end * end;
+  }
+}
+
+void ViaPointCost::evaluate_joint_rows(const RowMatrixXd& y, const RowMatrixXd& yd,
+                                       const RowMatrixXd& ydd, const RowMatrixXd& af,
+                                       int rollouts, double* costs, Eigen::Index stride) const {
+  const int steps = n_steps(), dofs = n_dofs(), columns = static_cast<int>(ydd.cols());
+  // With one joint the joint's cost is the cost: the same kernel, so that credit "per_joint"
+  // of a one-joint task is credit "shared" bit for bit (the order of the additions differs
+  // below, which changes the last bit).
+  if (dofs == 1) return evaluate_rows(y, yd, ydd, af, rollouts, costs, stride, nullptr);
+  const double w_acc = 0.5 * weights_.acceleration, w_f = 0.5 * weights_.forcing;
+  joint_immediate_costs(steps, rollouts, dofs, columns, ydd.data(), af.data(), w_acc, w_f, costs,
+                        stride);
+  for (int k = 0; k < rollouts; ++k) {
+    const int column0 = k * dofs;
+    for (int d = 0; d < dofs; ++d) {
+      double* row = costs + k * stride + static_cast<std::ptrdiff_t>(d) * steps;
+      for (size_t v = 0; v < via_steps_.size(); ++v) {
+        const int m = via_steps_[v];
+        const double e = y(m, column0 + d) - via_points_[v].position[d];
+        row[m] += weights_.via * (e * e);
+      }
+      const double v = yd(steps - 1, column0 + d), e = y(steps - 1, column0 + d) - goal_[d];
+      row[steps - 1] += weights_.end * (v * v + e * e);
+    }
   }
 }
 

@@ -39,6 +39,35 @@ StepSizeControl parse_step_size_control(const std::string& name) {
   fail("step_size_control must be one of 'none', 'success_rule', 'anneal', got '", name, "'");
 }
 
+std::string cost_to_go_name(CostToGo cost_to_go) {
+  switch (cost_to_go) {
+    case CostToGo::kPerStep: return "per_step";
+    case CostToGo::kTotal: return "total";
+  }
+  return "?";
+}
+
+CostToGo parse_cost_to_go(const std::string& name) {
+  for (CostToGo c : {CostToGo::kPerStep, CostToGo::kTotal})
+    if (cost_to_go_name(c) == name) return c;
+  fail("cost_to_go must be 'per_step' or 'total', got '", name, "'");
+}
+
+std::string credit_name(Credit credit) {
+  switch (credit) {
+    case Credit::kShared: return "shared";
+    case Credit::kPerJoint: return "per_joint";
+  }
+  return "?";
+}
+
+Credit parse_credit(const std::string& name) {
+  for (Credit c : {Credit::kShared, Credit::kPerJoint})
+    if (credit_name(c) == name) return c;
+  fail("credit must be 'shared' (every joint from the summed costs) or 'per_joint' (each joint "
+       "from its own costs), got '", name, "'");
+}
+
 namespace {
 
 // The config with its defaults resolved (n_elites = 0 means all K roll-outs), validated.
@@ -86,6 +115,10 @@ OptimizerConfig validated(const OptimizerConfig& config, int D, int M, int N, bo
   // exploration; and a task's 4 roll-out buffers of N x (K + 1) D and its costs and weights.
   double bytes = 8.0 * (4.0 * K * N + 2.0 * N * M + 4.0 * M * K * D * noise_steps);
   if (task) bytes += 8.0 * ((K + 1) * D * (4.0 * N + M * noise_steps) + (K + 1) * N);
+  // Per-joint credit: D one-joint updates, their noise and exploration, the per-joint costs.
+  if (out.credit == Credit::kPerJoint)
+    bytes += 8.0 * (D * (4.0 * K * N + 2.0 * N * M) + 2.0 * M * K * D * noise_steps +
+                    (2.0 * K + 1) * D * N);
   require_workspace(bytes, "an Optimizer with n_rollouts " + std::to_string(out.n_rollouts) +
                                " (K) on " + std::to_string(D) + " joints x " +
                                std::to_string(N) + " steps x " + std::to_string(M) +
@@ -108,12 +141,21 @@ Optimizer::Optimizer(const Dmp& dmp, const Cost& cost, const OptimizerConfig& co
       random_(config.seed) {
   require(cost.n_dofs() == dmp.n_dofs(), "the cost has ", cost.n_dofs(), " joints, the DMP ",
           dmp.n_dofs());
+  // Per-joint credit needs each joint's own costs, which only a sum of per-joint terms has.
+  require(config_.credit != Credit::kPerJoint || cost.supports_per_joint(),
+          "credit 'per_joint' needs a cost that is a sum of per-joint terms (J = sum_d J_d, as "
+          "Eq. (17) with joint-space via points); ", cost.name(), " is not: ",
+          cost.per_joint_refusal(), ". Use credit 'shared'");
   const int K = config.n_rollouts, D = dmp.n_dofs(), M = dmp.n_basis(), N = cost.n_steps();
   task_.reset(new Task{dmp, cost.clone(), DmpRollout(dmp, cost.grid(), K + 1),
                        RowMatrixXd::Zero(K + 1, N),
                        Eigen::MatrixXd::Zero(M, (time_varying_ ? N : 1) * (K + 1) * D),
                        DmpRollout(dmp, cost.grid(), 1), RowMatrixXd::Zero(1, N),
                        Eigen::MatrixXd::Zero(M, D), RowMatrixXd::Zero(K, 1)});
+  if (config_.credit == Credit::kPerJoint) {
+    task_->joint_costs = RowMatrixXd::Zero(K + 1, D * N);
+    task_->joint_totals = RowMatrixXd::Zero(K, D);
+  }
   initialise(dmp.weights());
 }
 
@@ -180,6 +222,37 @@ void Optimizer::initialise(const Eigen::MatrixXd& initial_weights) {
   new_covariance_ = Eigen::MatrixXd::Zero(M, M);
   costs_ = RowMatrixXd::Zero(K, N);
   normals_ = Eigen::VectorXd::Zero(M);
+  if (config_.credit == Credit::kPerJoint) {
+    // One one-joint update per joint: Eqs. (3)-(5) of joint d alone are those of a one-joint
+    // problem with joint d's costs, noise and control cost (the same code as shared credit).
+    for (int d = 0; d < D; ++d)
+      joint_updates_.emplace_back(update_.basis(), 1, K, config_.n_elites, config_.softmax,
+                                  config_.control_cost);
+    const int joint_columns = (time_varying_ ? N : 1) * K;
+    joint_noise_.assign(D, Eigen::MatrixXd::Zero(M, joint_columns));
+    joint_exploration_.assign(D, Eigen::MatrixXd::Zero(M, joint_columns));
+    joint_mean_ = Eigen::MatrixXd::Zero(1, M);
+    joint_correction_ = Eigen::MatrixXd::Zero(1, M);
+    joint_costs_ = RowMatrixXd::Zero(K, D * N);
+    if (outer_) {
+      summed_costs_ = RowMatrixXd::Zero(K, N);
+      shared_correction_ = Eigen::MatrixXd::Zero(D, M);
+    }
+  }
+}
+
+const Pi2Update& Optimizer::last_update() const {
+  require(config_.credit == Credit::kShared || outer_,
+          "with credit 'per_joint' each joint has an update of its own: joint_update(d)");
+  return update_;
+}
+
+const Pi2Update& Optimizer::joint_update(int d) const {
+  require(config_.credit == Credit::kPerJoint,
+          "joint_update() needs credit 'per_joint'; with credit 'shared' every joint shares "
+          "last_update()");
+  require(d >= 0 && d < n_dofs(), "joint index must be in [0, ", n_dofs(), "), got ", d);
+  return joint_updates_[d];
 }
 
 const Eigen::MatrixXd& Optimizer::covariance(int d) const {
@@ -284,13 +357,9 @@ const Eigen::MatrixXd& Optimizer::ask() {
   return samples_;
 }
 
-void Optimizer::tell(const Eigen::Ref<const RowMatrixXd>& costs, double noise_free_cost) {
-  const int K = config_.n_rollouts, N = update_.n_steps(), D = n_dofs();
+// The checks every tell() makes before it changes anything.
+void Optimizer::check_tell(double noise_free_cost) const {
   require(asked_, "tell() needs the samples of a preceding ask()");
-  require(costs.rows() == K && (costs.cols() == N || costs.cols() == 1),
-          "costs must be (K, N) = (", K, ", ", N, ") per time step or (K,) totals, got (",
-          costs.rows(), ", ", costs.cols(), ")");
-  require_finite(costs, "costs");
   require(!std::isinf(noise_free_cost), "noise_free_cost must be finite or NaN (unknown), got ",
           noise_free_cost);
   require(config_.step_size_control != StepSizeControl::kSuccessRule ||
@@ -300,6 +369,20 @@ void Optimizer::tell(const Eigen::Ref<const RowMatrixXd>& costs, double noise_fr
   require(!outer_ || std::isfinite(noise_free_cost),
           "the KCCA variants need the noise-free cost J of the current mean in every tell(); "
           "pass noise_free_cost");
+}
+
+void Optimizer::tell(const Eigen::Ref<const RowMatrixXd>& costs, double noise_free_cost) {
+  const int K = config_.n_rollouts, N = update_.n_steps(), D = n_dofs();
+  require(config_.credit == Credit::kShared,
+          "credit 'per_joint' needs each joint's own costs: tell_per_joint() with (K, D N) = (",
+          K, ", ", D * N, ") per joint and step or (K, D) = (", K, ", ", D,
+          ") per-joint totals; got (", costs.rows(), ", ", costs.cols(), ") summed costs");
+  require(asked_, "tell() needs the samples of a preceding ask()");
+  require(costs.rows() == K && (costs.cols() == N || costs.cols() == 1),
+          "costs must be (K, N) = (", K, ", ", N, ") per time step or (K,) totals, got (",
+          costs.rows(), ", ", costs.cols(), ")");
+  require_finite(costs, "costs");
+  check_tell(noise_free_cost);
   mean_before_ = mean_;
   if (costs.cols() == N) {
     update_.compute(costs, mean_, noise_, time_varying_, correction_);
@@ -308,6 +391,66 @@ void Optimizer::tell(const Eigen::Ref<const RowMatrixXd>& costs, double noise_fr
     costs_.col(N - 1) = costs.col(0);
     update_.compute(costs_, mean_, noise_, time_varying_, correction_);
   }
+  finish_tell(noise_free_cost);
+}
+
+void Optimizer::tell_per_joint(const Eigen::Ref<const RowMatrixXd>& costs,
+                               double noise_free_cost) {
+  const int K = config_.n_rollouts, N = update_.n_steps(), D = n_dofs();
+  require(config_.credit == Credit::kPerJoint,
+          "tell_per_joint() needs credit 'per_joint'; this optimiser's credit is 'shared': "
+          "pass the summed costs, (K, N) per step or (K,) totals, to tell()");
+  require(costs.rows() == K && (costs.cols() == D * N || costs.cols() == D),
+          "per-joint costs must be (K, D N) = (", K, ", ", D * N,
+          ") per joint and step or (K, D) = (", K, ", ", D, ") per-joint totals, got (",
+          costs.rows(), ", ", costs.cols(), ")");
+  require_finite(costs, "costs");
+  check_tell(noise_free_cost);
+  const bool totals = costs.cols() == D;
+  if (totals) {
+    // Joint d's every step sees its own total (cost_to_go kTotal, per joint).
+    joint_costs_.setZero();
+    for (int d = 0; d < D; ++d) joint_costs_.col(d * N + N - 1) = costs.col(d);
+  }
+  const Eigen::Ref<const RowMatrixXd> per_step =
+      totals ? Eigen::Ref<const RowMatrixXd>(joint_costs_) : costs;
+  // Each joint's update sees nothing but joint d's costs, noise and mean (Eqs. (3)-(5) per
+  // joint); its correction is joint d's row of Eq. (4)'s. The noise columns are copied into a
+  // one-joint layout (column k, or k N + i), so that the update's code is shared credit's.
+  const int copies = time_varying_ ? N : 1;
+  const bool cma = is_cma(config_.algorithm);
+  for (int d = 0; d < D; ++d) {
+    for (int c = 0; c < K * copies; ++c) joint_noise_[d].col(c) = noise_.col(c * D + d);
+    if (cma)
+      for (int c = 0; c < K * copies; ++c)
+        joint_exploration_[d].col(c) = exploration_.col(c * D + d);
+  }
+  mean_before_ = mean_;
+  for (int d = 0; d < D; ++d) {
+    joint_mean_ = mean_.row(d);
+    joint_updates_[d].compute(per_step.middleCols(d * N, N), joint_mean_, joint_noise_[d],
+                              time_varying_, joint_correction_);
+    correction_.row(d) = joint_correction_;
+  }
+  if (outer_) {
+    // The outer loop keeps shared credit for itself: its selection of elites (and, with
+    // kcca_samples 'time_indexed', its corrections) from the summed costs, as without
+    // per-joint credit. Its correction is not applied.
+    if (totals) {
+      summed_costs_.setZero();
+      summed_costs_.col(N - 1) = costs.rowwise().sum();
+    } else {
+      summed_costs_ = costs.middleCols(0, N);
+      for (int d = 1; d < D; ++d) summed_costs_ += costs.middleCols(d * N, N);
+    }
+    update_.compute(summed_costs_, mean_, noise_, time_varying_, shared_correction_);
+  }
+  finish_tell(noise_free_cost);
+}
+
+void Optimizer::finish_tell(double noise_free_cost) {
+  const int K = config_.n_rollouts, D = n_dofs();
+  const bool per_joint = config_.credit == Credit::kPerJoint;
   if (is_cma(config_.algorithm)) {
     const double floor = config_.covariance_floor * config_.exploration;
     const double ceiling = config_.covariance_ceiling * config_.exploration;
@@ -317,8 +460,13 @@ void Optimizer::tell(const Eigen::Ref<const RowMatrixXd>& costs, double noise_fr
       // Eq. (7) of exploration drawn from s Sigma is s times Eq. (7) of the unscaled one: the
       // covariance learns the shape, s the size (as CMA-ES divides by its step size). Flooring
       // at s floor and dividing by s floors the unscaled matrix at floor.
-      covariance_update_.compute(update_, exploration_, time_varying_, d, floor * scale_,
-                                 config_.covariance_samples, new_covariance_);
+      // Per-joint credit: Eq. (7) of joint d with joint d's own probabilities.
+      if (per_joint)
+        covariance_update_.compute(joint_updates_[d], joint_exploration_[d], time_varying_, 0,
+                                   floor * scale_, config_.covariance_samples, new_covariance_);
+      else
+        covariance_update_.compute(update_, exploration_, time_varying_, d, floor * scale_,
+                                   config_.covariance_samples, new_covariance_);
       if (scale_ != 1.0) new_covariance_ *= 1.0 / scale_;
       const double c = config_.covariance_learning_rate;
       covariances_[d] = (1.0 - c) * covariances_[d] + c * new_covariance_;
@@ -351,7 +499,13 @@ void Optimizer::tell(const Eigen::Ref<const RowMatrixXd>& costs, double noise_fr
     record.shift_cosine = shift_cosine_;
   }
   for (int k = 0; k < K; ++k) {
-    const double total = update_.cost_to_go()(k, 0);
+    // A roll-out's total S_{k,0}: with per-joint credit the sum of its joints' (equal to the
+    // summed cost's to rounding).
+    double total = 0.0;
+    if (per_joint)
+      for (int d = 0; d < D; ++d) total += joint_updates_[d].cost_to_go()(k, 0);
+    else
+      total = update_.cost_to_go()(k, 0);
     record.best_cost = std::min(record.best_cost, total);
     record.mean_cost += total / K;
   }
@@ -398,6 +552,24 @@ void Optimizer::step() {
     task.weights.leftCols(K * N * D) = samples_;
     for (int i = 0; i < N; ++i) task.weights.middleCols((K * N + i) * D, D) = mean_.transpose();
     task.rollouts.run_time_varying(task.weights);
+  }
+  if (config_.credit == Credit::kPerJoint) {
+    // Each joint's own costs; J of the mean is the sum of its joints' (evaluate_mean()'s to
+    // rounding).
+    task.cost->evaluate_per_joint(task.rollouts, task.joint_costs);
+    if (!all_finite(task.joint_costs.data(), task.joint_costs.size()))
+      require_finite(task.joint_costs, "the per-joint costs of this iteration's roll-outs (row K "
+                                       "is the mean's; a roll-out overflowed a double: lower "
+                                       "the exploration or the weights)");
+    const double noise_free_cost = task.joint_costs.row(K).sum();
+    if (config_.cost_to_go == CostToGo::kTotal) {
+      for (int d = 0; d < D; ++d)
+        task.joint_totals.col(d) = task.joint_costs.block(0, d * N, K, N).rowwise().sum();
+      tell_per_joint(task.joint_totals, noise_free_cost);
+    } else {
+      tell_per_joint(task.joint_costs.topRows(K), noise_free_cost);
+    }
+    return;
   }
   task.cost->evaluate(task.rollouts, task.costs);
   // Finite weights can still roll out to inf (exploration near 1e154 and up): say so here, in

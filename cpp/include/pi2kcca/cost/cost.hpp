@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 
 #include <memory>
+#include <string>
 
 #include "pi2kcca/common/checks.hpp"
 #include "pi2kcca/common/time_grid.hpp"
@@ -44,6 +45,24 @@ class Cost {
   /// The parts for one trajectory; their total() equals evaluate(trajectory).sum().
   CostBreakdown breakdown(const Trajectory& trajectory) const;
 
+  /// The cost's name in messages ("ViaPointCost", "TaskSpaceCost", ...).
+  virtual std::string name() const { return "this cost"; }
+  /// Whether the cost is a sum of per-joint terms, J(W) = sum_d J_d(w_d), each of which it can
+  /// report per step (evaluate_per_joint): what the optimiser's credit "per_joint" needs.
+  virtual bool supports_per_joint() const { return false; }
+  /// Why it cannot report per-joint terms (for the refusal of credit "per_joint"); unused when
+  /// supports_per_joint().
+  virtual std::string per_joint_refusal() const {
+    return "it does not report its terms per joint";
+  }
+  /// Per-joint per-step costs of the first `costs.rows()` roll-outs of a batch: costs is
+  /// K x (D N), row k, columns d N .. d N + N - 1 joint d's costs c_{k,d,i} (the memory of a
+  /// (K, D, N) array in C order). Summed over d they are evaluate()'s, to rounding. Throws
+  /// std::invalid_argument unless supports_per_joint(). Allocates nothing.
+  void evaluate_per_joint(const DmpRollout& rollouts, Eigen::Ref<RowMatrixXd> costs) const;
+  /// The same for one trajectory: D x N, row d joint d's per-step costs.
+  RowMatrixXd evaluate_per_joint(const Trajectory& trajectory) const;
+
  protected:
   Cost() = default;
   Cost(const Cost&) = default;
@@ -57,9 +76,15 @@ class Cost {
   virtual void evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd, const RowMatrixXd& ydd,
                              const RowMatrixXd& af, int rollouts, double* costs,
                              Eigen::Index stride, CostBreakdown* parts) const = 0;
+  /// What a cost that supports_per_joint() implements: as evaluate_rows, with joint d's
+  /// per-step costs of roll-out k at costs + k stride + d N. The default refuses.
+  virtual void evaluate_joint_rows(const RowMatrixXd& y, const RowMatrixXd& yd,
+                                   const RowMatrixXd& ydd, const RowMatrixXd& af, int rollouts,
+                                   double* costs, Eigen::Index stride) const;
 
  private:
   void check_trajectory(const Trajectory& trajectory) const;
+  void require_per_joint() const;
 };
 
 namespace detail {

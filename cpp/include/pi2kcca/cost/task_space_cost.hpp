@@ -19,6 +19,7 @@
 
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "pi2kcca/common/checks.hpp"
@@ -77,6 +78,13 @@ class TaskSpaceCost final : public Cost {
   /// The grid step of each via point.
   const std::vector<int>& via_steps() const { return via_steps_; }
   const TaskSpaceWeights& weights() const { return weights_; }
+
+  std::string name() const override { return "TaskSpaceCost"; }
+  /// Not a sum of per-joint terms: credit "per_joint" refuses it (supports_per_joint() false).
+  std::string per_joint_refusal() const override {
+    return "its via and end terms are on the tool's pose, which couples the joints through the "
+           "forward kinematics, so its cost is not a sum of per-joint terms";
+  }
 
   // evaluate() and breakdown() are Cost's. Thread-safe: calls on one object take turns on its
   // kinematics workspace (an optimiser has its own copy).

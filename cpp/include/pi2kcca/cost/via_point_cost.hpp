@@ -10,6 +10,7 @@
 #include <Eigen/Core>
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "pi2kcca/common/checks.hpp"
@@ -50,10 +51,19 @@ class ViaPointCost final : public Cost {
 
   // evaluate() and breakdown() are Cost's; breakdown's `limits` is 0.
 
+  std::string name() const override { return "ViaPointCost"; }
+  /// Eq. (17) is a sum of per-joint terms: joint d's per-step cost is
+  /// 0.5 (w_acc ydd_d^2 + w_f a_f,d^2) + w_via (y_d(m) - y_v,d)^2 + w_end (yd_d(N)^2 +
+  /// (y_d(N) - y_g,d)^2), each term where the summed cost has it (evaluate_per_joint).
+  bool supports_per_joint() const override { return true; }
+
  private:
   void evaluate_rows(const RowMatrixXd& y, const RowMatrixXd& yd, const RowMatrixXd& ydd,
                      const RowMatrixXd& af, int rollouts, double* costs, Eigen::Index stride,
                      CostBreakdown* parts) const override;
+  void evaluate_joint_rows(const RowMatrixXd& y, const RowMatrixXd& yd, const RowMatrixXd& ydd,
+                           const RowMatrixXd& af, int rollouts, double* costs,
+                           Eigen::Index stride) const override;
 
   TimeGrid grid_;
   Eigen::VectorXd goal_;

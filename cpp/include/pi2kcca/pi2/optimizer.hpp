@@ -40,6 +40,25 @@ enum class CostToGo {
   kTotal,    ///< S_{k,0} at every step: reward-weighted averaging on the total cost J
 };
 
+/// Whose costs credit each joint's update (docs/algorithms.md, "Per-joint credit (issue 14)").
+enum class Credit {
+  /// Every joint's update from the summed costs, the same probabilities P_{k,i} for all joints:
+  /// Eqs. (3)-(5) and (7) as written (the default).
+  kShared,
+  /// Joint d's update from its own costs c_{k,d,i}: Eq. (3) per joint (with joint d's control
+  /// cost), its own elites and probabilities (Eq. (5)), Eq. (4) and PI^2-CMA's Eq. (7) with
+  /// them. Only for costs that are sums of per-joint terms (Cost::supports_per_joint()).
+  kPerJoint,
+};
+
+/// "per_step", "total".
+std::string cost_to_go_name(CostToGo cost_to_go);
+CostToGo parse_cost_to_go(const std::string& name);
+
+/// "shared", "per_joint".
+std::string credit_name(Credit credit);
+Credit parse_credit(const std::string& name);
+
 /// "none", "success_rule", "anneal".
 std::string step_size_control_name(StepSizeControl control);
 StepSizeControl parse_step_size_control(const std::string& name);
@@ -91,6 +110,11 @@ struct OptimizerConfig {
   /// step(): Eq. (3)'s cost-to-go per step (default) or the total cost at every step (as
   /// tell() of K totals does). The per-step reading converges above the minimum of J.
   CostToGo cost_to_go = CostToGo::kPerStep;
+  /// Shared credit (every joint from the summed costs, the default) or per-joint credit (joint
+  /// d from its own costs; needs a cost with supports_per_joint(), or tell_per_joint()). With
+  /// cost_to_go kTotal joint d's S is its own total at every step. The KCCA outer loop keeps
+  /// the shared update for itself (its selection by the summed total).
+  Credit credit = Credit::kShared;
   /// PI^2-KCCA and PI^2-CMA-KCCA: the outer loop of Section 4.
   OuterLoopSettings kcca;
   std::uint64_t seed = 0;
@@ -144,6 +168,11 @@ class Optimizer {
   /// nothing changes.
   void tell(const Eigen::Ref<const RowMatrixXd>& costs,
             double noise_free_cost = std::numeric_limits<double>::quiet_NaN());
+  /// tell() for credit kPerJoint: each joint's own costs, K x (D N) per step (row k, columns
+  /// d N .. d N + N - 1 joint d's c_{k,d,i}: a (K, D, N) array in C order) or K x D per-joint
+  /// totals (then joint d's every step sees its own total). On bad input nothing changes.
+  void tell_per_joint(const Eigen::Ref<const RowMatrixXd>& costs,
+                      double noise_free_cost = std::numeric_limits<double>::quiet_NaN());
   /// One whole iteration on the built-in task, in C++. Allocates nothing.
   void step();
   /// J (the cost's total) of the current mean on the built-in task. Allocates nothing.
@@ -170,7 +199,13 @@ class Optimizer {
   const KccaOuterLoop* outer_loop() const { return outer_ ? &*outer_ : nullptr; }
   const RowMatrixXd& costs() const { return costs_; }
   const std::vector<IterationRecord>& history() const { return history_; }
-  const Pi2Update& last_update() const { return update_; }
+  /// The PI^2 update of the last tell(), with shared credit; with per-joint credit it exists
+  /// only for the KCCA outer loop (the shared update of the summed costs, which the outer loop
+  /// selects by), and throws otherwise: see joint_update().
+  const Pi2Update& last_update() const;
+  /// Credit kPerJoint: joint d's own update of the last tell(), a one-joint Pi2Update (its
+  /// cost_to_go() is joint d's S (K x N), elites() and probabilities() joint d's).
+  const Pi2Update& joint_update(int d) const;
   /// The built-in task's roll-outs of the last step(): K roll-outs, then the mean (K + 1).
   const DmpRollout& rollouts() const;
 
@@ -186,11 +221,17 @@ class Optimizer {
     RowMatrixXd mean_costs;
     Eigen::MatrixXd mean_weights;
     RowMatrixXd totals;  // K x 1: the roll-outs' total costs (cost_to_go kTotal)
+    // Credit kPerJoint: the per-joint costs (K + 1) x (D N) and the per-joint totals K x D
+    // (cost_to_go kTotal); empty otherwise.
+    RowMatrixXd joint_costs, joint_totals;
   };
 
   void initialise(const Eigen::MatrixXd& initial_weights);
   void sample();
   void update_step_size(double noise_free_cost);
+  void check_tell(double noise_free_cost) const;
+  // After the mean update's corrections are known: Eq. (7), the mean, s and the history.
+  void finish_tell(double noise_free_cost);
   double standard_normal();
 
   OptimizerConfig config_;
@@ -200,6 +241,15 @@ class Optimizer {
   std::vector<Eigen::LLT<Eigen::MatrixXd>> factors_;
   Pi2Update update_;
   CovarianceUpdate covariance_update_;
+  // Credit kPerJoint: one one-joint update per joint, and its inputs: joint d's noise and
+  // exploration columns (M x K, or M x (K N) time-varying), its mean row (1 x M) and its
+  // correction (1 x M); the per-joint costs when tell_per_joint() is given totals (K x (D N));
+  // the summed costs of the outer loop's shared update (K x N) and its unused correction
+  // (D x M). Empty with shared credit.
+  std::vector<Pi2Update> joint_updates_;
+  std::vector<Eigen::MatrixXd> joint_noise_, joint_exploration_;
+  Eigen::MatrixXd joint_mean_, joint_correction_, shared_correction_;
+  RowMatrixXd joint_costs_, summed_costs_;
   std::unique_ptr<Task> task_;
   std::optional<KccaOuterLoop> outer_;
   std::mt19937_64 random_;
