@@ -83,17 +83,21 @@ PI2KCCA_HOT_LOOP void joint_immediate_costs(int steps, int rollouts, int dofs, i
                                             const double* __restrict af, double w_acc,
                                             double w_f, double* __restrict costs,
                                             std::ptrdiff_t stride) {
-  for (int k = 0; k < rollouts; ++k)
-    for (int d = 0; d < dofs; ++d) {
-      double* __restrict row = costs + k * stride + static_cast<std::ptrdiff_t>(d) * steps;
-      const double* __restrict a = ydd + k * dofs + d;
-      const double* __restrict f = af + k * dofs + d;
-      for (int n = 0; n + 1 < steps; ++n) {
-        const std::ptrdiff_t at = static_cast<std::ptrdiff_t>(n) * columns;
-        row[n] = w_acc * (a[at] * a[at]) + w_f * (f[at] * f[at]);
+  // One pass over the rows in order (each read once, contiguously); the writes go to K D rows
+  // that advance together.
+  for (int n = 0; n + 1 < steps; ++n) {
+    const double* __restrict a = ydd + static_cast<std::ptrdiff_t>(n) * columns;
+    const double* __restrict f = af + static_cast<std::ptrdiff_t>(n) * columns;
+    for (int k = 0; k < rollouts; ++k)
+      for (int d = 0; d < dofs; ++d) {
+        const int c = k * dofs + d;
+        costs[k * stride + static_cast<std::ptrdiff_t>(d) * steps + n] =
+            w_acc * (a[c] * a[c]) + w_f * (f[c] * f[c]);
       }
-      row[steps - 1] = 0.0;
-    }
+  }
+  for (int k = 0; k < rollouts; ++k)
+    for (int d = 0; d < dofs; ++d)
+      costs[k * stride + static_cast<std::ptrdiff_t>(d) * steps + steps - 1] = 0.0;
 }
 
 }  // namespace
