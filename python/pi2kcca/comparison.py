@@ -27,14 +27,18 @@ Protocol (the same for every algorithm, so that none is tuned in its favour):
    task's evaluation seeds, 1,000 iterations, each algorithm at its tuned exploration, and
    PI^2-CMA and PI^2-CMA-KCCA (the default algorithm) also with the long-run options
    (``cost_to_go="total"``, ``step_size_control="success_rule"``,
-   ``covariance_learning_rate=0.03``; docs/algorithms.md, "Long runs"). Reported: the median
-   final cost over the task's reference minimum, and the largest rise of the noise-free cost
-   above its running minimum after iteration 100 in the median run. The reference minimum is
+   ``covariance_learning_rate=0.03``; docs/algorithms.md, "Long runs"), and, where the cost
+   is a sum of per-joint terms (Eq. (17)), with per-joint credit on top
+   (``credit="per_joint"``, at the same exploration; docs/algorithms.md, "Per-joint
+   credit"). Reported: the median final cost over the task's reference minimum, and the
+   largest rise of the noise-free cost above its running minimum after iteration 100 in the
+   median run. The reference minimum is
    the lowest noise-free cost known: that of one separable-CMA-ES run of 3,000 iterations
    (pycma, seed apart from the others, sigma0 = sqrt of the task's exploration), or lower if
    a long run went lower. Needs pycma.
 
-Run: ``python -m pi2kcca.comparison --output docs/results.md`` (about a minute on 2 cores).
+Run: ``python -m pi2kcca.comparison --baselines --long-runs --output docs/results.md``
+(8 minutes on this project's 2-core machine, 2026-12-18).
 """
 
 from __future__ import annotations
@@ -80,6 +84,7 @@ RISE_AFTER = 100  # issue 14's goal: after iteration 100, no rise above 5% in th
 LONG_RUN_OPTIONS = {"cost_to_go": "total", "step_size_control": "success_rule",
                     "covariance_learning_rate": 0.03}
 LONG_RUN_LABEL = "long-run options"
+PER_JOINT_LABEL = "per-joint credit"
 CONTROLS = {
     "KCCA on shuffled pairs": {"kcca_control": "shuffled"},
     "constant offset": {"kcca_control": "offset"},
@@ -182,12 +187,16 @@ def _quartiles(values):
     return tuple(float(v) for v in np.percentile(values, [25, 50, 75]))
 
 
-def long_run_variants(algorithms):
+def long_run_variants(algorithms, per_joint=False):
     """(label, algorithm, options) of step 6: each algorithm as tuned, and PI^2-CMA and
-    PI^2-CMA-KCCA with the long-run options too."""
+    PI^2-CMA-KCCA with the long-run options too; with `per_joint` (a cost made of per-joint
+    terms, docs/algorithms.md "Per-joint credit") also with per-joint credit on top."""
     variants = [(a, a, {}) for a in algorithms]
-    variants += [(f"{a}, {LONG_RUN_LABEL}", a, LONG_RUN_OPTIONS)
-                 for a in ("pi2_cma", "pi2_cma_kcca") if a in algorithms]
+    tuned = [a for a in ("pi2_cma", "pi2_cma_kcca") if a in algorithms]
+    variants += [(f"{a}, {LONG_RUN_LABEL}", a, LONG_RUN_OPTIONS) for a in tuned]
+    if per_joint:
+        variants += [(f"{a}, {LONG_RUN_LABEL}, {PER_JOINT_LABEL}", a,
+                      {**LONG_RUN_OPTIONS, "credit": "per_joint"}) for a in tuned]
     return variants
 
 
@@ -264,7 +273,7 @@ def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print
 
 def _long_runs(source, algorithms, chosen, repeats, iterations, workers, out, log):
     name = source.name
-    variants = long_run_variants(algorithms)
+    variants = long_run_variants(algorithms, task_of(source).cost.supports_per_joint)
     specs = [_spec(source, a, r, 0, iterations, {"exploration": chosen[a], **options})
              for _, a, options in variants for r in range(repeats)]
     results = iter(_run_all(specs, workers, _long))

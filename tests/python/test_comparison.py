@@ -29,6 +29,13 @@ def test_the_long_run_variants_add_the_long_run_options_to_pi2_cma_and_the_defau
     assert all(options == comparison.LONG_RUN_OPTIONS
                for label, _, options in variants if "long-run" in label)
     assert comparison.long_run_variants(["pi2"]) == [("pi2", "pi2", {})]
+    # A cost made of per-joint terms adds both with per-joint credit on top.
+    extra = comparison.long_run_variants(["pi2_cma", "pi2_cma_kcca"], per_joint=True)[4:]
+    assert [label for label, _, _ in extra] == [
+        "pi2_cma, long-run options, per-joint credit",
+        "pi2_cma_kcca, long-run options, per-joint credit"]
+    assert all(options == {**comparison.LONG_RUN_OPTIONS, "credit": "per_joint"}
+               for _, _, options in extra)
 
 
 def test_the_long_runs_report_ratios_to_the_lowest_cost_known(monkeypatch):
@@ -42,8 +49,10 @@ def test_the_long_runs_report_ratios_to_the_lowest_cost_known(monkeypatch):
     separable = comparison.reference_minimum(resolve_task("scara-one-via"), 30)
     assert reference["separable_cma_es"] == separable
     assert reference["reference"] == min(separable, reference["long_runs"])
+    # Eq. (17) is a sum of per-joint terms, so per-joint credit runs too.
     assert set(out["long"]) == {("scara-one-via", label) for label in
-                                ["pi2", "pi2_cma", "sep_cma_es", "pi2_cma, long-run options"]}
+                                ["pi2", "pi2_cma", "sep_cma_es", "pi2_cma, long-run options",
+                                 "pi2_cma, long-run options, per-joint credit"]}
     for e in out["long"].values():
         assert e["iterations"] == 6 and e["repeats"] == 2
         assert e["rise"] == 0.0  # 6 iterations never reach the cutoff at iteration 100
@@ -59,6 +68,15 @@ def test_the_long_runs_report_ratios_to_the_lowest_cost_known(monkeypatch):
     median = out["long"][("scara-one-via", "pi2_cma, long-run options")]["final"][1]
     assert f"| {median / reference['reference']:.2f} |" in row
     assert "`cost_to_go='total'`" in text
+    assert "| scara-one-via | PI2-CMA, long-run options, per-joint credit |" in text
+
+
+def test_a_task_space_cost_gets_no_per_joint_variant(monkeypatch):
+    monkeypatch.setattr(comparison, "REFERENCE_ITERATIONS", 5)
+    _, out = comparison.compare(["scara-one-via-task"], ["pi2_cma"], workers=1, repeats=1,
+                                iterations=2, log=lambda m: None, ablations=False,
+                                long_run_tasks=("scara-one-via-task",), long_run_iterations=3)
+    assert [label for _, label in out["long"]] == ["pi2_cma", "pi2_cma, long-run options"]
 
 
 def test_without_long_runs_there_is_no_long_run_section():
