@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "pi2kcca/pi2kcca.hpp"
+#include "via_point_problems.hpp"
 
 using pi2kcca::Algorithm;
 using pi2kcca::CostToGo;
@@ -108,33 +109,9 @@ Reference literal_joint_update(const RowMatrixXd& basis, const RowMatrixXd& cost
   return r;
 }
 
-struct Problem {
-  pi2kcca::TimeGrid grid;
-  pi2kcca::Dmp dmp;
-  pi2kcca::ViaPointCost cost;
-};
-
-Problem one_joint() {
-  const pi2kcca::TimeGrid grid(5.0, 0.01);
-  Eigen::VectorXd s(1), g(1), via(1);
-  s << 0;
-  g << 1;
-  via << 0.4;
-  return {grid, pi2kcca::fit_dmp(pi2kcca::minimum_jerk(s, g, grid)),
-          pi2kcca::ViaPointCost(grid, g, {{1.8, via}})};
-}
-
-// The SCARA two-via task in joint space (as test_pi2.cpp's), 3 joints.
-Problem scara_like() {
-  const pi2kcca::TimeGrid grid(5.0, 0.01);
-  Eigen::VectorXd s(3), g(3), v1(3), v2(3);
-  s << 0, 0, 0;
-  g << 0.7068, 1.1796, 0;
-  v1 << 0.3299, 0.1777, 0;
-  v2 << 0.4003, 0.8876, 0;
-  return {grid, pi2kcca::fit_dmp(pi2kcca::minimum_jerk(s, g, grid)),
-          pi2kcca::ViaPointCost(grid, g, {{1.8, v1}, {3.6, v2}})};
-}
+using pi2kcca::testing::one_joint;
+using pi2kcca::testing::Problem;
+using pi2kcca::testing::scara_like;
 
 // Two joints, one via point each.
 Problem two_joints() {

@@ -11,6 +11,7 @@
 
 #include "pi2kcca/common/exp_kernel.hpp"
 #include "pi2kcca/pi2kcca.hpp"
+#include "via_point_problems.hpp"
 
 using pi2kcca::Algorithm;
 using pi2kcca::Optimizer;
@@ -329,37 +330,9 @@ TEST(Cma, LimitEigenvaluesMatchesAnIndependentClamp) {
   EXPECT_GT(unchanged, 50);
 }
 
-namespace {
-
-struct Problem {
-  pi2kcca::TimeGrid grid;
-  pi2kcca::Dmp dmp;
-  pi2kcca::ViaPointCost cost;
-};
-
-Problem one_joint() {
-  const pi2kcca::TimeGrid grid(5.0, 0.01);
-  Eigen::VectorXd s(1), g(1), via(1);
-  s << 0;
-  g << 1;
-  via << 0.4;
-  return {grid, pi2kcca::fit_dmp(pi2kcca::minimum_jerk(s, g, grid)),
-          pi2kcca::ViaPointCost(grid, g, {{1.8, via}})};
-}
-
-// The paper's SCARA two-via task in joint space (via points from kinematics.md).
-Problem scara_like() {
-  const pi2kcca::TimeGrid grid(5.0, 0.01);
-  Eigen::VectorXd s(3), g(3), v1(3), v2(3);
-  s << 0, 0, 0;
-  g << 0.7068, 1.1796, 0;
-  v1 << 0.3299, 0.1777, 0;
-  v2 << 0.4003, 0.8876, 0;
-  return {grid, pi2kcca::fit_dmp(pi2kcca::minimum_jerk(s, g, grid)),
-          pi2kcca::ViaPointCost(grid, g, {{1.8, v1}, {3.6, v2}})};
-}
-
-}  // namespace
+using pi2kcca::testing::one_joint;
+using pi2kcca::testing::Problem;
+using pi2kcca::testing::scara_like;
 
 TEST(Pi2, BothAlgorithmsLearnViaPointTasks) {
   for (const auto& make : {one_joint, scara_like}) {

@@ -1,0 +1,39 @@
+#pragma once
+// Joint-space via-point problems (Eq. (17)) shared by the optimiser tests (test_pi2.cpp,
+// test_credit.cpp), so that both start from the same tasks.
+
+#include <Eigen/Core>
+
+#include "pi2kcca/pi2kcca.hpp"
+
+namespace pi2kcca::testing {
+
+struct Problem {
+  TimeGrid grid;
+  Dmp dmp;
+  ViaPointCost cost;
+};
+
+// One joint from 0 to 1 through 0.4 at 1.8 s.
+inline Problem one_joint() {
+  const TimeGrid grid(5.0, 0.01);
+  Eigen::VectorXd s(1), g(1), via(1);
+  s << 0;
+  g << 1;
+  via << 0.4;
+  return {grid, fit_dmp(minimum_jerk(s, g, grid)), ViaPointCost(grid, g, {{1.8, via}})};
+}
+
+// The paper's SCARA two-via task in joint space (via points from kinematics.md), 3 joints.
+inline Problem scara_like() {
+  const TimeGrid grid(5.0, 0.01);
+  Eigen::VectorXd s(3), g(3), v1(3), v2(3);
+  s << 0, 0, 0;
+  g << 0.7068, 1.1796, 0;
+  v1 << 0.3299, 0.1777, 0;
+  v2 << 0.4003, 0.8876, 0;
+  return {grid, fit_dmp(minimum_jerk(s, g, grid)),
+          ViaPointCost(grid, g, {{1.8, v1}, {3.6, v2}})};
+}
+
+}  // namespace pi2kcca::testing
