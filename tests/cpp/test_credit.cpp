@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "pi2kcca/pi2kcca.hpp"
-#include "via_point_problems.hpp"
+#include "optimizer_fixtures.hpp"
 
 using pi2kcca::Algorithm;
 using pi2kcca::CostToGo;
@@ -24,23 +24,12 @@ using pi2kcca::RowMatrixXd;
 
 namespace {
 
-// K = 3, N = 4, M = 2: basis rows x_i * (normalised activations), as test_pi2.cpp's.
-RowMatrixXd tiny_basis() {
-  RowMatrixXd b(4, 2);
-  b << 0.8, 0.2, 0.5, 0.3, 0.2, 0.3, 0.05, 0.15;
-  return b;
-}
+using pi2kcca::testing::tiny_basis;
 
+// tiny_config with per-joint credit.
 OptimizerConfig tiny_config(Algorithm a) {
-  OptimizerConfig c;
-  c.algorithm = a;
-  c.n_rollouts = 3;
-  c.n_elites = 3;
-  c.exploration = 0.5;
-  c.covariance_learning_rate = 1.0;
-  c.covariance_floor = 1e-6;
+  OptimizerConfig c = pi2kcca::testing::tiny_config(a);
   c.credit = Credit::kPerJoint;
-  c.seed = 42;
   return c;
 }
 

@@ -11,7 +11,7 @@
 
 #include "pi2kcca/common/exp_kernel.hpp"
 #include "pi2kcca/pi2kcca.hpp"
-#include "via_point_problems.hpp"
+#include "optimizer_fixtures.hpp"
 
 using pi2kcca::Algorithm;
 using pi2kcca::Optimizer;
@@ -20,24 +20,8 @@ using pi2kcca::RowMatrixXd;
 
 namespace {
 
-// K = 3, N = 4, M = 2, D = 1: basis rows x_i * (normalised activations).
-RowMatrixXd tiny_basis() {
-  RowMatrixXd b(4, 2);
-  b << 0.8, 0.2, 0.5, 0.3, 0.2, 0.3, 0.05, 0.15;
-  return b;
-}
-
-OptimizerConfig tiny_config(Algorithm a) {
-  OptimizerConfig c;
-  c.algorithm = a;
-  c.n_rollouts = 3;
-  c.n_elites = 3;
-  c.exploration = 0.5;
-  c.covariance_learning_rate = 1.0;
-  c.covariance_floor = 1e-6;
-  c.seed = 42;
-  return c;
-}
+using pi2kcca::testing::tiny_basis;
+using pi2kcca::testing::tiny_config;
 
 // Eqs. (3)-(7) evaluated literally: explicit projection matrices, explicit sums.
 struct Reference {

@@ -1,12 +1,33 @@
 #pragma once
-// Joint-space via-point problems (Eq. (17)) shared by the optimiser tests (test_pi2.cpp,
-// test_credit.cpp), so that both start from the same tasks.
+// What the optimiser tests (test_pi2.cpp, test_credit.cpp) share, so that both start from the
+// same numbers: a tiny basis and configuration for hand computations, and joint-space via-point
+// problems (Eq. (17)).
 
 #include <Eigen/Core>
 
 #include "pi2kcca/pi2kcca.hpp"
 
 namespace pi2kcca::testing {
+
+// K = 3, N = 4, M = 2: basis rows x_i * (normalised activations).
+inline RowMatrixXd tiny_basis() {
+  RowMatrixXd b(4, 2);
+  b << 0.8, 0.2, 0.5, 0.3, 0.2, 0.3, 0.05, 0.15;
+  return b;
+}
+
+// K = K_e = 3 for the tiny basis, Eq. (7) with learning rate 1 (the new covariance as is).
+inline OptimizerConfig tiny_config(Algorithm a) {
+  OptimizerConfig c;
+  c.algorithm = a;
+  c.n_rollouts = 3;
+  c.n_elites = 3;
+  c.exploration = 0.5;
+  c.covariance_learning_rate = 1.0;
+  c.covariance_floor = 1e-6;
+  c.seed = 42;
+  return c;
+}
 
 struct Problem {
   TimeGrid grid;
