@@ -276,9 +276,20 @@ class LocalExecutor:
         self._inline.clear()
         pool, self._pool = self._pool, None
         if pool is not None:
-            for process in list((getattr(pool, "_processes", None) or {}).values()):
+            processes = list((getattr(pool, "_processes", None) or {}).values())
+            manager = getattr(pool, "_executor_manager_thread", None)
+            for process in processes:
                 process.terminate()
             pool.shutdown(wait=False, cancel_futures=True)
+            # The pool's manager thread notices the terminated workers and ends, closing its
+            # wake-up pipe. Left to do that while the interpreter exits, it races with
+            # concurrent.futures' exit handler, which writes to that pipe (CPython 3.11:
+            # "OSError: [Errno 9] Bad file descriptor" printed after the message; seen in 1
+            # of 3-10 double Ctrl-Cs under load). So it is waited for here, briefly.
+            for process in processes:
+                process.join(timeout=5)
+            if manager is not None:
+                manager.join(timeout=5)
         self._futures.clear()
 
     def close(self) -> None:
