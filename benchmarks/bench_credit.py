@@ -10,10 +10,11 @@ table: the median and interquartile range of the final noise-free cost (J of the
 last update), the ratio of the medians per_joint / shared, and in how many of the paired seeds
 per-joint credit ends lower.
 
-``--long`` adds the long-run variant of bench_long_runs.py (PI^2-CMA, cost_to_go "total",
-step_size_control "success_rule", covariance_learning_rate 0.03; 1000 iterations by default)
+``--long`` adds the long-run variant (pi2kcca.comparison.LONG_RUN_OPTIONS: PI^2-CMA,
+cost_to_go "total", step_size_control "success_rule", covariance_learning_rate 0.03; 1000
+iterations by default)
 with and without per-joint credit, with the median largest rise of the noise-free cost above
-its running minimum after iteration 100 (bench_long_runs.largest_rise).
+its running minimum after iteration 100 (pi2kcca.comparison.largest_rise).
 
 ``--timing`` adds the time of one C++ step (optimizer.run, the fastest and the median of
 ``--rounds`` rounds of 20 steps, shared and per-joint interleaved so that a loaded machine slows
@@ -29,20 +30,15 @@ import statistics
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
-from pathlib import Path
 
 import numpy as np
+from pi2kcca.comparison import LONG_RUN_OPTIONS, RISE_AFTER, largest_rise
 from pi2kcca.plan import _new_optimizer, derive_seed
 from pi2kcca.task_files import resolve_task, task_of
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_long_runs import RISE_AFTER, largest_rise
 
 PRESETS = ("scara-one-via", "scara-two-via", "sawyer-one-via")
 ALGORITHMS = ("pi2", "pi2_cma")
 CREDITS = ("shared", "per_joint")
-LONG = {"cost_to_go": "total", "step_size_control": "success_rule",
-        "covariance_learning_rate": 0.03}
 
 
 def one_run(job: tuple[str, str, dict, int, int]) -> tuple[float, list[float]]:
@@ -141,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"covariance_learning_rate 0.03: {args.long_iterations} iterations, "
                   f"{args.seeds} seeds; rise = the median over the runs of the largest rise "
                   f"of J above its running minimum after iteration {RISE_AFTER}.\n")
-            long = {"pi2_cma+total+success,c=0.03": ("pi2_cma", LONG)}
+            long = {"pi2_cma+total+success,c=0.03": ("pi2_cma", LONG_RUN_OPTIONS)}
             print("\n".join(table(pool, args.presets, long, args.seeds, args.long_iterations,
                                   True)), flush=True)
     if args.timing:

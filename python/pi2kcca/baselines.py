@@ -32,8 +32,6 @@ from pi2kcca.errors import ExperimentError
 from pi2kcca.files import to_jsonable
 from pi2kcca.plan import (
     BASELINE_LABELS,
-    BASELINE_OPTIONS,
-    BASELINE_POPULATION,
     BASELINES,
     RunSpec,
     baseline_settings,
@@ -46,9 +44,6 @@ from pi2kcca.runs import (
 )
 from pi2kcca.task_files import task_of
 
-# The options a baseline run takes: the tuned exploration variance, and the population.
-OPTIONS = BASELINE_OPTIONS
-DEFAULT_POPULATION = BASELINE_POPULATION
 
 
 def import_cma():

@@ -53,13 +53,13 @@ from pathlib import Path
 import numpy as np
 
 import pi2kcca
-from pi2kcca.baselines import BASELINE_LABELS, BASELINES, execute_baseline_run, import_cma
-from pi2kcca.executors import pool_context
+from pi2kcca.baselines import BASELINE_LABELS, BASELINES, import_cma
+from pi2kcca.executors import execute_spec, pool_context
 from pi2kcca.files import write_text_atomic
 from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS, PAPER_NUMBERS
 from pi2kcca.plan import MAX_ITERATIONS, RunSpec, derive_seed
 from pi2kcca.report import DIAGNOSTIC_KEYS, outer_loop_statistics
-from pi2kcca.runs import execute_run, median_rollouts_to_success
+from pi2kcca.runs import median_rollouts_to_success
 from pi2kcca.task_files import default_tasks, resolve_task, task_of
 
 SCALES = (0.1, 0.3, 1.0, 3.0, 10.0)
@@ -98,7 +98,7 @@ def _spec(source, algorithm, repeat, base_seed, iterations, options):
 
 
 def _final(spec):
-    record = (execute_baseline_run if spec.algorithm in BASELINES else execute_run)(spec)
+    record = execute_spec(spec)
     success = record["success"]
     # The outer loop's diagnostics (report.outer_loop_statistics reads them), for KCCA runs.
     history = record.get("history", {})
@@ -132,7 +132,7 @@ def largest_rise(curve, after=RISE_AFTER):
 
 
 def _long(spec):
-    record = (execute_baseline_run if spec.algorithm in BASELINES else execute_run)(spec)
+    record = execute_spec(spec)
     curve = record["learning_curve"]
     return (record["final_cost"], largest_rise(curve), float(min(curve)),
             bool(record["success"]["at_end"]))

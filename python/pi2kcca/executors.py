@@ -284,8 +284,8 @@ class LocalExecutor:
             # The pool's manager thread notices the terminated workers and ends, closing its
             # wake-up pipe. Left to do that while the interpreter exits, it races with
             # concurrent.futures' exit handler, which writes to that pipe (CPython 3.11:
-            # "OSError: [Errno 9] Bad file descriptor" printed after the message; seen in 1
-            # of 3-10 double Ctrl-Cs under load). So it is waited for here, briefly.
+            # "OSError: [Errno 9] Bad file descriptor" printed after the message, seen under
+            # load). So it is waited for here, briefly.
             for process in processes:
                 process.join(timeout=5)
             if manager is not None:

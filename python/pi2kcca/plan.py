@@ -45,14 +45,24 @@ BASELINE_OPTIONS = ("exploration", "n_rollouts")
 BASELINE_POPULATION = 10  # the four algorithms' default K
 
 
+def require_baseline(name: str) -> None:
+    """ExperimentError (one line) unless `name` is one of BASELINES."""
+    if name not in BASELINES:
+        raise ExperimentError(f"unknown baseline '{name}'; expected one of "
+                              + ", ".join(BASELINES))
+
+
+def baseline_options(options: dict[str, Any]) -> dict[str, Any]:
+    """The options of a plan that its baseline runs take (BASELINE_OPTIONS)."""
+    return {k: v for k, v in options.items() if k in BASELINE_OPTIONS}
+
+
 def baseline_settings(algorithm: str, options: dict[str, Any], task) -> tuple[float, int]:
     """(exploration, population) of a baseline run with these options on this task: the
     options' or the task's lambda_init, and their n_rollouts or K = 10. ExperimentError (one
     line) for an unknown baseline, an option it does not take or a bad value (checked by
     make_plan once, before any run, and by the run itself)."""
-    if algorithm not in BASELINES:
-        raise ExperimentError(f"unknown baseline '{algorithm}': expected one of "
-                              + ", ".join(BASELINES))
+    require_baseline(algorithm)
     unknown = sorted(set(options) - set(BASELINE_OPTIONS))
     if unknown:
         raise ExperimentError(f"baseline {algorithm} takes the options "
@@ -196,7 +206,7 @@ class ExperimentPlan:
 
     def baseline_options(self) -> dict[str, Any]:
         """The options of the plan a baseline run takes (exploration, n_rollouts)."""
-        return {k: v for k, v in self.options.items() if k in BASELINE_OPTIONS}
+        return baseline_options(self.options)
 
     def runs(self) -> list[RunSpec]:
         options = tuple(sorted(self.options.items()))
@@ -246,9 +256,7 @@ def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | No
         raise ExperimentError("an algorithm is given more than once")
     baselines = list(baselines or [])
     for b in baselines:
-        if b not in BASELINES:
-            raise ExperimentError(f"unknown baseline '{b}'; expected one of "
-                                  f"{', '.join(BASELINES)}")
+        require_baseline(b)
     if len(set(baselines)) != len(baselines):
         raise ExperimentError("a baseline is given more than once")
     if repeats is not None and repeats < 1:
@@ -291,8 +299,7 @@ def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | No
         for a in algorithms:
             check_options(task, a, options)
         for b in baselines:
-            baseline_settings(b, {k: v for k, v in options.items() if k in BASELINE_OPTIONS},
-                              task)
+            baseline_settings(b, baseline_options(options), task)
     return ExperimentPlan(sources, algorithms, reps, its, seed, options, figs, baselines)
 
 
