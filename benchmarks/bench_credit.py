@@ -33,7 +33,8 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 from pi2kcca.comparison import LONG_RUN_OPTIONS, RISE_AFTER, largest_rise
-from pi2kcca.plan import _new_optimizer, derive_seed
+from pi2kcca.optimizers import core_optimizer
+from pi2kcca.plan import derive_seed
 from pi2kcca.task_files import resolve_task, task_of
 
 PRESETS = ("scara-one-via", "scara-two-via", "sawyer-one-via")
@@ -42,12 +43,12 @@ CREDITS = ("shared", "per_joint")
 
 
 def one_run(job: tuple[str, str, dict, int, int]) -> tuple[float, list[float]]:
-    """(final J, learning curve) of one run: the optimiser of pi2kcca.runs.execute_run (same
+    """(final J, learning curve) of one run: the optimiser of pi2kcca.runs.run (same
     task, seed and options), without its success tracking and report."""
     preset, algorithm, options, repeat, iterations = job
     source = resolve_task(preset)
     seed = derive_seed(0, source.name, algorithm, repeat)
-    optimizer = _new_optimizer(task_of(source), algorithm, seed, dict(options))
+    optimizer = core_optimizer(task_of(source), algorithm, seed, dict(options))
     optimizer.run(iterations)
     final = float(optimizer.evaluate_mean())
     return final, [float(c) for c in optimizer.history["noise_free_cost"]] + [final]
@@ -63,7 +64,7 @@ def step_time(preset: str, algorithm: str, options: dict,
     """Seconds per C++ step for each credit, (fastest, median) of `rounds` rounds of 20 steps
     after 5 warm-up steps, the credits interleaved so that a loaded machine slows both alike."""
     task = task_of(resolve_task(preset))
-    optimizers = {c: _new_optimizer(task, algorithm, 1, {**options, "credit": c})
+    optimizers = {c: core_optimizer(task, algorithm, 1, {**options, "credit": c})
                   for c in CREDITS}
     for o in optimizers.values():
         o.run(5)

@@ -2,7 +2,7 @@
 noise-free cost stay down?
 
 For each joint-space preset and each variant (an algorithm and its step-size options), runs
-``--seeds`` runs of ``--iterations`` updates through pi2kcca.runs.execute_run (the library's
+``--seeds`` runs of ``--iterations`` updates through pi2kcca.runs.run (the library's
 seeds: pi2kcca.plan.derive_seed of base seed 0, the task, the algorithm and the repeat, so the
 variants of one algorithm see the same seeds) and prints:
 
@@ -14,7 +14,7 @@ variants of one algorithm see the same seeds) and prints:
   algorithm without the variant's options.
 
 The reference minimum of each preset is the lowest noise-free cost that ``--reference-seeds``
-separable-CMA-ES runs (pycma through pi2kcca.baselines, popsize 10, sigma0 = sqrt of the
+separable-CMA-ES runs (pycma through pi2kcca.optimizers, popsize 10, sigma0 = sqrt of the
 preset's exploration) of ``--reference-iterations`` iterations reach; it needs pycma
 (pip install 'pi2kcca[baselines]'). ``--reference-cache FILE`` keeps those minima between
 invocations (they take minutes).
@@ -33,7 +33,8 @@ from pathlib import Path
 
 from pi2kcca.comparison import RISE_AFTER, largest_rise, reference_minimum
 from pi2kcca.files import write_json_atomic
-from pi2kcca.plan import RunSpec, _new_optimizer, derive_seed
+from pi2kcca.optimizers import core_optimizer
+from pi2kcca.plan import RunSpec, derive_seed
 from pi2kcca.runs import execute_run
 from pi2kcca.task_files import resolve_task, task_of
 
@@ -76,7 +77,7 @@ def step_times(preset: str, labels: list[str], iterations: int,
     for _ in range(rounds):
         for label in labels:
             algorithm, options = VARIANTS[label]
-            optimizer = _new_optimizer(task, algorithm, 1, dict(options))
+            optimizer = core_optimizer(task, algorithm, 1, dict(options))
             start = time.perf_counter()
             optimizer.run(iterations)
             best[label] = min(best[label], (time.perf_counter() - start) / iterations)

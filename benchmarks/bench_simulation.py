@@ -16,7 +16,9 @@ import time
 
 import numpy as np
 import pi2kcca
-from pi2kcca.simulation import Simulator, learn
+from pi2kcca.evaluators import MujocoEvaluator
+from pi2kcca.runs import learn
+from pi2kcca.simulation import Simulator
 
 
 def learned_builtin(task, iterations: int, seed: int = 0):
@@ -49,14 +51,15 @@ def main() -> None:
     task = pi2kcca.load_task("scara-two-via")
     _, builtin_wall = learned_builtin(task, args.iterations)
     started = time.perf_counter()
-    result = learn(task, "pi2", args.iterations, seed=0, threads=2)
+    result = learn(task, "pi2", args.iterations, seed=0,
+                   evaluator=MujocoEvaluator(task, threads=2))
     wall = time.perf_counter() - started
-    report = Simulator(task).simulate(task.dmp.rollout(task.grid, result["final_weights"]))
+    report = Simulator(task).simulate(task.dmp.rollout(task.grid, result.final_weights))
     print(f"\nsimulator in the loop: scara-two-via, {args.iterations} iterations of PI^2 "
           f"(K = 10 + the mean per iteration, 2 threads): {wall:.1f} s (goal <= 60 s); the "
           f"built-in cost: {builtin_wall:.3f} s")
-    print(f"  simulated cost {result['learning_curve'][0]:.4e} -> "
-          f"{result['learning_curve'][-1]:.4e}")
+    print(f"  simulated cost {result.learning_curve[0]:.4e} -> "
+          f"{result.learning_curve[-1]:.4e}")
     print("  learned movement, simulated: via errors " +
           ", ".join(f"{e:.3f}" for e in report.via_errors_mm) +
           f" mm, end {report.end_error_mm:.3f} mm")

@@ -525,7 +525,7 @@ def _reproduce(args: argparse.Namespace, argv: list[str]) -> int:
     options = _options_of(args, args.option_names)
     baselines = None
     if getattr(args, "baselines", False):
-        from pi2kcca.baselines import BASELINES, import_cma
+        from pi2kcca.optimizers import BASELINES, import_cma
 
         import_cma()  # before any run: a missing pycma is one clear line, not 2 x N failures
         baselines = list(BASELINES)
@@ -588,13 +588,13 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
                   plan=plan.describe())
         bar = _progress(total, reused, not (out.quiet or out.jsonl), "run", "runs")
 
-    def on_run(record: dict[str, Any], done: int, total: int, reused: bool) -> None:
+    def on_run(record, done: int, total: int, reused: bool) -> None:
         out.event("run", done=done, total=total, reused=reused,
-                  **{k: record[k] for k in ("task", "algorithm", "repeat", "seed",
-                                            "iterations", "final_cost", "decline_rate",
-                                            "via_errors_mm", "end_error_mm")})
+                  **{k: getattr(record, k) for k in ("task", "algorithm", "repeat", "seed",
+                                                     "iterations", "final_cost", "decline_rate",
+                                                     "via_errors_mm", "end_error_mm")})
         if not reused and bar is not None:
-            bar.set_postfix_str(f"{record['task']} {record['algorithm']}", refresh=False)
+            bar.set_postfix_str(f"{record.task} {record.algorithm}", refresh=False)
             bar.update(1)
 
     try:
@@ -681,10 +681,10 @@ def _sweep_into(args: argparse.Namespace, argv: list[str], out: _Output, sweep,
         out.event("start", total=total, reused=reused, output=str(output))
         bar = _progress(total, reused, not (out.quiet or out.jsonl), "run", "runs")
 
-    def on_run(record: dict[str, Any], done: int, total: int, reused: bool) -> None:
+    def on_run(record, done: int, total: int, reused: bool) -> None:
         out.event("run", done=done, total=total, reused=reused,
-                  **{k: record[k] for k in ("task", "algorithm", "repeat", "seed",
-                                            "option_overrides", "final_cost")})
+                  **{k: getattr(record, k) for k in ("task", "algorithm", "repeat", "seed",
+                                                     "option_overrides", "final_cost")})
         if not reused and bar is not None:
             bar.update(1)
 
@@ -763,12 +763,12 @@ class _StopOnCtrlC:
 
 
 def _run(args: argparse.Namespace, argv: list[str]) -> int:
-    from pi2kcca import plotting, report
-    from pi2kcca.files import write_json_atomic
-    from pi2kcca.output import check_output_dir
-    from pi2kcca.paper import ALGORITHM_LABELS
+    from pi2kcca import evaluators
+    from pi2kcca.optimizers import optimizer_info
+    from pi2kcca.output import check_output_dir, output_lock
     from pi2kcca.plan import RunSpec, check_options, rollouts_per_iteration
-    from pi2kcca.runs import execute_run, large_task_note, policy_trajectory, tolerances_of
+    from pi2kcca.run_folder import write_run_folder
+    from pi2kcca.runs import large_task_note, run, tolerances_of
     from pi2kcca.task_files import preset_differences, resolve_task, task_of
 
     out = _Output(args)
@@ -779,12 +779,14 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     iterations = _budgeted_iterations(args.iterations or (None if args.max_rollouts
                                                          else task.iterations),
                                       args.max_rollouts, rollouts_per_iteration(options))
-    if args.evaluator == "mujoco":
-        return _run_in_simulator(args, argv, out, source, task, options, iterations)
+    simulated = args.evaluator == "mujoco"
+    if simulated:
+        _simulator_module()  # before anything else: say now if MuJoCo is missing
     differences = preset_differences(source)
     # An edited copy of a preset that kept its name gets a folder of its own, not the preset's.
     folder_name = source.name + ("-edited" if differences else "")
-    output = Path(args.output or f"results/run-{folder_name}-{args.algorithm}")
+    output = Path(args.output or f"results/run-{folder_name}-{args.algorithm}"
+                  + ("-mujoco" if simulated else ""))
     check_output_dir(output)
     big = large_task_note(task, rollouts_per_iteration(options))
     if big:
@@ -795,84 +797,59 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
               "paper's; give it a name of its own to say so", file=sys.stderr)
     spec = RunSpec(source, args.algorithm, 0, args.seed, iterations,
                    tuple(sorted(options.items())), ())
-    label = ALGORITHM_LABELS[args.algorithm]
+    label = optimizer_info(args.algorithm).label
     exploration = options.get("exploration", task.exploration)
+    where = ", each roll-out simulated in MuJoCo" if simulated else ""
     out.text(f"pi2kcca run: {source.name} ({task.description}) with {label}, {iterations} "
-             f"iterations, seed {args.seed}, lambda_init {exploration:g}")
+             f"iterations, seed {args.seed}, lambda_init {exploration:g}{where}")
     out.event("start", task=source.name, algorithm=args.algorithm, iterations=iterations,
               seed=args.seed, exploration=exploration, output=str(output),
               max_rollouts=args.max_rollouts, until_success=args.until_success,
-              cost_space=task.cost_space,
+              cost_space=task.cost_space, evaluator="mujoco" if simulated else "model",
               tolerances=tolerances_of(task))
-    j0 = None
+    measured = " (simulated)" if simulated else ""
 
-    def on_iteration(p: int, optimizer) -> None:
-        nonlocal j0
-        history = optimizer.history
-        if j0 is None:
-            j0 = float(history["noise_free_cost"][0])
-            out.text(f"  iteration {0:>4}  J = {j0:.6e}")
-            out.event("iteration", iteration=0, cost=j0)
-        cost = float(optimizer.evaluate_mean())
-        best = float(history["best_cost"][-1])
-        mode = history.get("mode")
-        extra = f"  mode {mode[-1]}" if mode is not None and len(mode) else ""
-        out.text(f"  iteration {p:>4}  J = {cost:.6e}  best roll-out {best:.4e}{extra}")
-        out.event("iteration", iteration=p, cost=cost, best_rollout_cost=best,
-                  mode=mode[-1] if mode is not None and len(mode) else None)
+    def on_iteration(p: int, cost: float, details: dict[str, Any]) -> None:
+        # J of the mean after p updates; details: the roll-outs around it (none for the last).
+        best, mode = details.get("best_cost"), details.get("mode")
+        extra = (f"  best roll-out {best:.4e}" if best is not None else "") + (
+            f"  mode {mode}" if mode is not None else "")
+        out.text(f"  iteration {p:>4}  J{measured} = {cost:.6e}{extra}")
+        out.event("iteration", iteration=p, cost=cost, best_rollout_cost=best, mode=mode)
 
-    with _StopOnCtrlC(out) as stop:
-        record = execute_run(spec, on_iteration, should_stop=stop.requested,
-                             until_success=args.until_success)
-    stopped = record.get("interrupted_after_iteration")
-    succeeded = record.get("stopped_at_success")
-    iterations = stopped or succeeded or iterations  # what the files below hold
-    if succeeded is not None:
-        out.text(f"stopped after iteration {succeeded} of {spec.iterations}: the mean meets the "
-                 "task's tolerances (--until-success)")
-    record["command"] = "pi2kcca " + " ".join(shlex.quote(a) for a in argv)
-    write_json_atomic(output / "run.json", record)
-    report.export_policy(task, record["final_weights"], output,
-                         {"task": source.name, "algorithm": args.algorithm, "seed": args.seed,
-                          "iterations": iterations, "final_cost": record["final_cost"]})
-    files = ["run.json", "dmp.json", "trajectory.csv", "trajectory.json"]
-    if not args.no_figures:
-        label = plotting.MATH_LABELS[args.algorithm]
-        plotting.single_learning_curve(
-            record["learning_curve"], record["history"].get("best_cost"),
-            output / "learning-curve.png",
-            f"{source.name}, {label}: learning curve (seed {args.seed})", args.algorithm)
-        final = policy_trajectory(task, record["final_weights"])
-        plotting.joint_trajectories(task, {args.algorithm: final}, output / "joints.png",
-                                    f"{source.name}: joint trajectories after {iterations} "
-                                    f"iterations of {label}")
-        plotting.end_effector_paths(task, {args.algorithm: task.end_effector_path(final)},
-                                    output / "end-effector.png",
-                                    f"{source.name}: end-effector path after {iterations} "
-                                    f"iterations of {label}")
-        files += ["learning-curve.png", "joints.png", "end-effector.png"]
-    if args.animate:
-        from pi2kcca.animation import animate
-
-        animate(task, policy_trajectory(task, record["final_weights"]), output / "animation.gif",
-                title=f"{source.name}: {ALGORITHM_LABELS[args.algorithm]}, {iterations} "
-                "iterations")
-        files.append("animation.gif")
-    via = ", ".join(f"{e:.3f}" for e in record["via_errors_mm"]) or "none"
-    limits = record["joint_limit_violations"] + record["velocity_limit_violations"]
-    out.text(f"final cost J = {record['final_cost']:.6e}, decline rate "
-             f"{100 * record['decline_rate']:.1f}%; via-point errors {via} mm, end error "
-             f"{record['end_error_mm']:.3f} mm; limit violations: {limits or 'none'}")
-    success = record["success"]
-    tol = success["tolerances"]
-    first = success["first_iteration"]
-    reached = (f"first met at iteration {first}, after {success['rollouts_to_success']} "
-               "roll-outs" if first is not None else "never met")
+    started = time.perf_counter()
+    with output_lock(output):
+        evaluator = (evaluators.MujocoEvaluator(task) if simulated
+                     else evaluators.ModelEvaluator(task))
+        with _StopOnCtrlC(out) as stop:
+            record = run(spec, evaluator, on_iteration=on_iteration, should_stop=stop.requested,
+                         until_success=args.until_success, task=task)
+        record.command = "pi2kcca " + " ".join(shlex.quote(a) for a in argv)
+        record.wall_time_s = time.perf_counter() - started
+        stopped, succeeded = record.interrupted_after_iteration, record.stopped_at_success
+        if succeeded is not None:
+            out.text(f"stopped after iteration {succeeded} of {spec.iterations}: the mean meets "
+                     "the task's tolerances (--until-success)")
+        files = write_run_folder(record, output, task, figures=not args.no_figures,
+                                 animate=args.animate)
+    if simulated:
+        out.text(evaluator.last_simulation.summary())
+    via = ", ".join(f"{e:.3f}" for e in record.via_errors_mm) or "none"
+    limits = record.joint_limit_violations + record.velocity_limit_violations
+    decline = ("n/a (J_0 = 0)" if record.decline_rate is None
+               else f"{100 * record.decline_rate:.1f}%")
+    out.text(f"final cost J{measured} = {record.final_cost:.6e}, decline rate {decline}; "
+             f"via-point errors {via} mm, end error {record.end_error_mm:.3f} mm; limit "
+             f"violations: {limits or 'none'}")
+    success = record.success
+    tol = success.tolerances
+    reached = (f"first met at iteration {success.first_iteration}, after "
+               f"{success.rollouts_to_success} roll-outs" if success.reached else "never met")
     out.text(f"success (via <= {tol['via_mm']:g} mm, end <= {tol['end_mm']:g} mm): {reached}; "
-             f"{'met' if success['at_end'] else 'not met'} at the end")
+             f"{'met' if success.at_end else 'not met'} at the end")
     out.text(f"wrote {', '.join(files)} to {output}/")
     if out.quiet:
-        print(f"{record['final_cost']:.6e} {output}")
+        print(f"{record.final_cost:.6e} {output}")
     if stopped is not None:
         out.event("interrupted", iteration=stopped, of=spec.iterations, output=str(output),
                   files=files)
@@ -880,12 +857,12 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
               f"in {output}/ hold the run so far (run.json: interrupted_after_iteration)",
               file=sys.stderr)
         return 130
-    out.event("done", final_cost=record["final_cost"], decline_rate=record["decline_rate"],
-              via_errors_mm=record["via_errors_mm"], end_error_mm=record["end_error_mm"],
-              within_tolerances=success["at_end"],
-              first_success_iteration=success["first_iteration"],
+    out.event("done", final_cost=record.final_cost, decline_rate=record.decline_rate,
+              via_errors_mm=record.via_errors_mm, end_error_mm=record.end_error_mm,
+              within_tolerances=success.at_end,
+              first_success_iteration=success.first_iteration,
               stopped_at_success=succeeded,
-              rollouts_to_success=success["rollouts_to_success"],
+              rollouts_to_success=success.rollouts_to_success,
               output=str(output), files=files)
     return 0
 
@@ -938,54 +915,6 @@ def _simulator_module():
     except ImportError as error:
         raise UserError(str(error)) from None
     return simulation
-
-
-def _run_in_simulator(args, argv, out, source, task, options, iterations) -> int:
-    """`run --evaluator mujoco`: every roll-out's cost from its simulated, tracked motion."""
-    from pi2kcca import report
-    from pi2kcca.files import write_json_atomic
-    from pi2kcca.output import check_output_dir
-
-    # What the built-in evaluator's run does and this one does not yet: refused, not ignored.
-    unsupported = [flag for flag, given in (("--until-success", args.until_success),
-                                            ("--animate", args.animate),
-                                            ("--jsonl", args.jsonl)) if given]
-    if unsupported:
-        raise UserError(f"{', '.join(unsupported)} cannot be used with --evaluator mujoco yet "
-                        "(run without it, then `pi2kcca simulate` or `pi2kcca animate` the "
-                        "run folder)")
-    simulation = _simulator_module()
-    output = Path(args.output or f"results/run-{source.name}-{args.algorithm}-mujoco")
-    check_output_dir(output)
-    out.text(f"pi2kcca run: {source.name} with {args.algorithm}, {iterations} iterations, seed "
-             f"{args.seed}, each roll-out simulated in MuJoCo")
-    started = time.perf_counter()
-    result = simulation.learn(task, args.algorithm, iterations, args.seed,
-                              on_iteration=lambda p, j: out.text(f"  iteration {p:>4}  "
-                                                                 f"J (simulated) = {j:.6e}"),
-                              **options)
-    wall = time.perf_counter() - started
-    weights = result["final_weights"]
-    movement = task.dmp.rollout(task.grid, weights)
-    simulated = simulation.simulate(task, movement)
-    record = {"format": "pi2kcca.simulated_run", "format_version": 1, "task": source.name,
-              "algorithm": args.algorithm, "seed": args.seed, "iterations": iterations,
-              "evaluator": "mujoco", "wall_time_s": wall,
-              "learning_curve": result["learning_curve"],
-              "final_cost": result["learning_curve"][-1],
-              "final_weights": weights.tolist(), "simulation": simulated.to_dict(),
-              "evaluation": task.evaluate(movement).to_dict(),
-              "command": "pi2kcca " + " ".join(shlex.quote(a) for a in argv)}
-    write_json_atomic(output / "run.json", record)
-    report.export_policy(task, weights, output,
-                         {"task": source.name, "algorithm": args.algorithm, "seed": args.seed,
-                          "iterations": iterations, "final_cost": record["final_cost"],
-                          "evaluator": "mujoco"})
-    out.text(simulated.summary())
-    out.text(f"learned in {wall:.1f} s; wrote run.json, dmp.json, trajectory.csv, "
-             f"trajectory.json to {output}/ (no figures with --evaluator mujoco: "
-             f"`pi2kcca animate {output}` draws the movement)")
-    return 0
 
 
 def _simulate(args: argparse.Namespace, argv: list[str]) -> int:
@@ -1151,6 +1080,7 @@ def _add_executor_options(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from pi2kcca.optimizers import optimizer_names
     from pi2kcca.paper import ALGORITHMS
 
     # The package docstring without its reStructuredText markup (``x`` reads as x in a terminal).
@@ -1234,8 +1164,9 @@ def build_parser() -> argparse.ArgumentParser:
         "DMP (dmp.json), its movement (trajectory.csv, trajectory.json) and three figures.")
     run.add_argument("task", metavar="TASK", help="a preset name (see `pi2kcca tasks`) or a "
                      "task file")
-    run.add_argument("--algorithm", "-a", choices=ALGORITHMS, default="pi2_cma_kcca",
-                     help="default: pi2_cma_kcca")
+    run.add_argument("--algorithm", "-a", choices=optimizer_names(), default="pi2_cma_kcca",
+                     help="one of the paper's four algorithms or a baseline (pycma: "
+                     "cma_es, sep_cma_es); default: pi2_cma_kcca")
     run.add_argument("--iterations", type=_iterations, metavar="N",
                      help="updates (default: the task's, 80 for the presets)")
     run.add_argument("--seed", type=_seed, default=0, metavar="S", help="the optimiser's seed (default: 0)")
@@ -1249,9 +1180,10 @@ def build_parser() -> argparse.ArgumentParser:
                      help="stop after the first iteration whose noise-free mean meets the "
                           "task's tolerances (mm, `pi2kcca tasks show TASK`)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    run.add_argument("--evaluator", choices=["builtin", "mujoco"], default="builtin",
-                     help="builtin: the cost of each DMP roll-out (default); mujoco: of its "
-                     "motion simulated and tracked in MuJoCo (docs/simulation.md)")
+    run.add_argument("--evaluator", choices=["builtin", "model", "mujoco"], default="model",
+                     help="model (or its old name builtin): the task's cost of each DMP "
+                     "roll-out on the planning model (default); mujoco: of its motion "
+                     "simulated and tracked in MuJoCo (docs/simulation.md)")
     _add_output_mode(run)
     run.add_argument("--animate", action="store_true", help="also draw the arm following the "
                      "learned movement, animation.gif (MP4 and options: pi2kcca animate)")

@@ -12,7 +12,7 @@ Protocol (the same for every algorithm, so that none is tuned in its favour):
    noise-free cost and of the decline rate, the best final cost (what the paper shows), and
    success: how many repeats end within the task's tolerances (mm) and the median number of
    roll-outs until the mean first met them (a repeat that never did counts as infinite).
-   With ``--baselines``, pycma's CMA-ES and separable CMA-ES (pi2kcca.baselines) go through
+   With ``--baselines``, pycma's CMA-ES and separable CMA-ES (pi2kcca.optimizers) go through
    steps 1-3 the same way: K = 10 candidates per iteration, started at the demonstration's
    weights, their step size sigma0 = sqrt(exploration) tuned over the same five values.
 4. Ablations of the outer loop's options (PI^2-KCCA and PI^2-CMA-KCCA, at their tuned
@@ -53,7 +53,8 @@ from pathlib import Path
 import numpy as np
 
 import pi2kcca
-from pi2kcca.baselines import BASELINE_LABELS, BASELINES, import_cma
+from pi2kcca.optimizers import BASELINES, import_cma
+from pi2kcca.plan import BASELINE_LABELS
 from pi2kcca.executors import execute_spec, pool_context
 from pi2kcca.files import write_text_atomic
 from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS, PAPER_NUMBERS
@@ -99,14 +100,14 @@ def _spec(source, algorithm, repeat, base_seed, iterations, options):
 
 def _final(spec):
     record = execute_spec(spec)
-    success = record["success"]
+    success = record.success
     # The outer loop's diagnostics (report.outer_loop_statistics reads them), for KCCA runs.
-    history = record.get("history", {})
+    history = record.history
     diagnostics = ({key: history[key] for key in DIAGNOSTIC_KEYS}
                    if all(key in history for key in DIAGNOSTIC_KEYS) else None)
-    return (record["final_cost"], record["decline_rate"], bool(success["at_end"]),
-            success["rollouts_to_success"], max(record["via_errors_mm"], default=0.0),
-            record["end_error_mm"], diagnostics)
+    return (record.final_cost, record.decline_rate, success.at_end,
+            success.rollouts_to_success, max(record.via_errors_mm, default=0.0),
+            record.end_error_mm, diagnostics)
 
 
 def _gates(diagnostics, options):
@@ -133,9 +134,8 @@ def largest_rise(curve, after=RISE_AFTER):
 
 def _long(spec):
     record = execute_spec(spec)
-    curve = record["learning_curve"]
-    return (record["final_cost"], largest_rise(curve), float(min(curve)),
-            bool(record["success"]["at_end"]))
+    curve = record.learning_curve
+    return (record.final_cost, largest_rise(curve), float(min(curve)), record.success.at_end)
 
 
 def reference_minimum(source, iterations=REFERENCE_ITERATIONS, seeds=1, workers=1,

@@ -1,8 +1,8 @@
 """Where the runs of an experiment or a sweep are performed: local worker processes or Ray.
 
-An executor only moves work: it takes RunSpecs, performs each with ``execute_spec`` (the four
-algorithms' ``runs.execute_run``, or a baseline's ``baselines.execute_baseline_run``) or another
-picklable function somewhere, and hands back outcomes as they finish. Everything that must
+An executor only moves work: it takes RunSpecs, performs each with ``execute_spec`` (the run
+loop, ``runs.run``, for the four algorithms and the baselines alike) or another picklable
+function somewhere, and hands back outcomes as they finish. Everything that must
 be the same whichever executor ran the runs lives once, in ``perform_runs``, in the calling
 process: which runs resume reuses, writing each finished run atomically under ``runs/``,
 recording a failed attempt in its own file, retrying it, the progress callbacks and Ctrl-C.
@@ -32,11 +32,12 @@ import traceback
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
-from pi2kcca import baselines, runs
+from pi2kcca import runs
 from pi2kcca.errors import ExperimentError, Interrupted
 from pi2kcca.files import write_json_atomic
 from pi2kcca.output import _HELD_LOCKS
-from pi2kcca.plan import BASELINES, RunSpec
+from pi2kcca.plan import RunSpec
+from pi2kcca.records import RunRecord
 
 EXECUTORS = ("local", "ray")
 FAILED_FORMAT = "pi2kcca.failed-run"
@@ -55,24 +56,18 @@ class RunsFailed(RuntimeError):
 # --- What a worker does ----------------------------------------------------------------------
 
 
-def execute_spec(spec: RunSpec) -> dict[str, Any]:
-    """Performs one run of a plan: a baseline's (pycma, spec.algorithm in BASELINES) or one of
-    the four algorithms' (``runs.execute_run``). The one place that tells them apart, so that
-    both go through the same workers, files, retries, resume and Ctrl-C."""
-    if spec.algorithm in BASELINES:
-        return baselines.execute_baseline_run(spec)
-    return runs.execute_run(spec)
+def execute_spec(spec: RunSpec) -> RunRecord:
+    """Performs one run of a plan (``runs.run`` on the task's model): one of the four
+    algorithms' or a baseline's, through the same workers, files, retries, resume and Ctrl-C."""
+    return runs.run(spec)
 
 
-def load_stored(spec: RunSpec, runs_dir: Path) -> dict[str, Any] | None:
-    """``runs.load_stored_run`` for a run of either kind: a baseline's record holds pycma's
-    options (and version) instead of the optimiser's configuration."""
-    if spec.algorithm in BASELINES:
-        return runs.load_stored_run(spec, runs_dir, baselines.recorded_options(spec))
+def load_stored(spec: RunSpec, runs_dir: Path) -> RunRecord | None:
+    """The stored record of a run made with the same settings (``runs.load_stored_run``)."""
     return runs.load_stored_run(spec, runs_dir)
 
 
-def attempt(execute: Callable[[RunSpec], dict[str, Any]], spec: RunSpec) -> tuple[str, Any]:
+def attempt(execute: Callable[[RunSpec], RunRecord], spec: RunSpec) -> tuple[str, Any]:
     """Performs one run in a worker: ("ok", record) or ("error", (message, traceback)). Errors
     are caught here, not in the caller, so that one raising run never takes the pool down."""
     try:
@@ -93,7 +88,7 @@ class FailOn:
     def __init__(self, keys: Iterable[str], crash: bool = False, once: str | None = None):
         self.keys, self.crash, self.once = frozenset(keys), crash, once
 
-    def __call__(self, spec: RunSpec) -> dict[str, Any]:
+    def __call__(self, spec: RunSpec) -> RunRecord:
         if spec.key in self.keys:
             if self.once is None or _claim(self.once):
                 if self.crash:
@@ -412,12 +407,12 @@ def failed_file(spec: RunSpec, runs_dir: Path) -> Path:
 
 
 def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bool = False,
-                 retries: int = 1, execute: Callable[[RunSpec], dict[str, Any]] | None = None,
+                 retries: int = 1, execute: Callable[[RunSpec], RunRecord] | None = None,
                  on_start: Callable[[int, int], None] | None = None,
-                 on_run: Callable[[dict[str, Any], int, int, bool], None] | None = None,
+                 on_run: Callable[[RunRecord, int, int, bool], None] | None = None,
                  on_failure: Callable[[dict[str, Any]], None] | None = None,
                  on_interrupt: Callable[[int], None] | None = None,
-                 ) -> tuple[list[dict[str, Any] | None], list[dict[str, Any]]]:
+                 ) -> tuple[list[RunRecord | None], list[dict[str, Any]]]:
     """Performs every job (a RunSpec and the runs/ folder it is stored under) not already
     stored (with ``resume``), and returns (records in job order, None for a failed run; the
     failures). Each finished run is written at once, atomically, by this process; a failed
@@ -434,7 +429,7 @@ def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bo
         raise ExperimentError(f"retries must be >= 0, got {retries}")
     execute = execute or execute_spec
     executor = executor or LocalExecutor()
-    records: list[dict[str, Any] | None] = [None] * len(jobs)
+    records: list[RunRecord | None] = [None] * len(jobs)
     pending = []
     for i, (spec, runs_dir) in enumerate(jobs):
         stored = load_stored(spec, runs_dir) if resume else None
@@ -460,7 +455,7 @@ def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bo
         spec, runs_dir = jobs[index]
         attempts[index] += 1
         if status == "ok":
-            write_json_atomic(spec.file(runs_dir), payload)
+            write_json_atomic(spec.file(runs_dir), payload.to_json())
             failed_file(spec, runs_dir).unlink(missing_ok=True)
             records[index] = payload
             done += 1

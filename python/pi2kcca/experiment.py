@@ -63,11 +63,11 @@ __all__ = [
 
 def run_experiment(plan: ExperimentPlan, output: str | os.PathLike, workers: int | None = None,
                    resume: bool = False,
-                   on_run: Callable[[dict[str, Any], int, int, bool], None] | None = None,
+                   on_run: Callable[[Any, int, int, bool], None] | None = None,
                    on_start: Callable[[int, int], None] | None = None,
                    executor: Any = None, retries: int = 1,
                    on_failure: Callable[[dict[str, Any]], None] | None = None,
-                   execute: Callable[[RunSpec], dict[str, Any]] | None = None,
+                   execute: Callable[[RunSpec], Any] | None = None,
                    command: str | None = None,
                    on_interrupt: Callable[[int], None] | None = None) -> dict[str, Any]:
     """Performs every run of the plan not already stored (with ``resume``), writing each to
@@ -84,8 +84,8 @@ def run_experiment(plan: ExperimentPlan, output: str | os.PathLike, workers: int
     on_start(total, already_done) is called once; on_run(record, done, total, reused) after
     each run; on_failure(failure) after each failed attempt. Ctrl-C raises Interrupted after
     the runs in progress are stored (on_interrupt(n) first, n runs in progress; a second
-    Ctrl-C gives them up). ``execute`` replaces ``executors.execute_spec`` (``runs.execute_run``
-    or, for the plan's baselines, ``baselines.execute_baseline_run``; a test hook).
+    Ctrl-C gives them up). ``execute`` replaces ``executors.execute_spec`` (``runs.run``, for the
+    four algorithms and the baselines alike; a test hook).
     """
     output = Path(output)
     check_output_dir(output)

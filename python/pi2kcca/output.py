@@ -18,7 +18,8 @@ import pi2kcca
 from pi2kcca.errors import ExperimentError
 from pi2kcca.files import _FILE_MODE, to_jsonable, write_json_atomic
 from pi2kcca.plan import RunSpec
-from pi2kcca.runs import FORMAT_VERSION, read_run_record
+from pi2kcca.records import read_run_record
+from pi2kcca.runs import FORMAT_VERSION
 
 
 def check_output_dir(output: Path) -> None:
@@ -240,7 +241,8 @@ def output_status(output: str | os.PathLike) -> dict[str, Any]:
         record = read_run_record(path)
         if record is not None:
             expected = {**run["settings"], "pi2kcca_version": plan["pi2kcca_version"]}
-            same = all(record.get(k) == v for k, v in expected.items())
+            stored = {**record.settings(), "pi2kcca_version": record.pi2kcca_version}
+            same = all(stored.get(k) == v for k, v in expected.items())
             groups["finished" if same else "other_settings"].append(entry)
         elif path.exists():
             groups["unreadable"].append(entry)

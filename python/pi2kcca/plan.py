@@ -1,6 +1,7 @@
 """The plan of an experiment, tasks x algorithms x repeats (``make_plan``, ``ExperimentPlan``),
-each of its runs a ``RunSpec``; and the optimiser's options: their defaults, their check, and
-the form the Optimizer takes them in.
+each of its runs a ``RunSpec``, and what a run of a spec records as its options
+(``recorded_options``). The optimisers' options themselves (defaults, checks) belong to
+``pi2kcca.optimizers``; the names plans use are re-exported here.
 
 Runs are independent, so they are spread over worker processes or a Ray cluster
 (``pi2kcca.executors``); each run's seed is derived from the base seed and the run's names
@@ -13,36 +14,33 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import math
+import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-import pi2kcca
 from pi2kcca.errors import ExperimentError
 from pi2kcca.files import to_jsonable
+from pi2kcca.optimizers import (  # noqa: F401  (re-exported: the names plans use)
+    BASELINE_OPTIONS,
+    BASELINE_POPULATION,
+    BASELINES,
+    baseline_settings,
+    config_to_dict,
+    make_optimizer,
+    optimizer_info,
+    option_help,
+    optimizer_option_defaults,
+    outer_loop_reading,
+    rollouts_per_iteration,
+)
 from pi2kcca.paper import ALGORITHMS, PAPER_FIGURE_ITERATION
 from pi2kcca.task_files import TaskSource, default_tasks, resolve_task, task_of
 
 # The most iterations (and repeats, seeds) a run or experiment takes: what task files allow.
 MAX_ITERATIONS = 1_000_000
 
-# Optimiser options that are not plain scalars, or that the runner sets itself.
-_SET_BY_RUNNER = ("algorithm", "seed")
-
-# The baselines (pi2kcca.baselines, issue 14): name -> (label, pycma's CMA_diagonal: True keeps
-# the covariance diagonal throughout). Named here, not in baselines.py, so that a plan can hold
-# their runs without importing pycma's driver (which imports this module).
-BASELINES = {"cma_es": ("CMA-ES (pycma)", False),
-             "sep_cma_es": ("separable CMA-ES (pycma)", True)}
 BASELINE_LABELS = {name: label for name, (label, _) in BASELINES.items()}
-# The options a baseline run takes: the exploration variance (sigma0 = sqrt of it) and the
-# population K. Every other optimiser option is the four algorithms' own (e.g. the KCCA outer
-# loop's), so a plan's baseline runs get only these of its options.
-BASELINE_OPTIONS = ("exploration", "n_rollouts")
-BASELINE_POPULATION = 10  # the four algorithms' default K
 
 
 def require_baseline(name: str) -> None:
@@ -57,93 +55,14 @@ def baseline_options(options: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in options.items() if k in BASELINE_OPTIONS}
 
 
-def baseline_settings(algorithm: str, options: dict[str, Any], task) -> tuple[float, int]:
-    """(exploration, population) of a baseline run with these options on this task: the
-    options' or the task's lambda_init, and their n_rollouts or K = 10. ExperimentError (one
-    line) for an unknown baseline, an option it does not take or a bad value (checked by
-    make_plan once, before any run, and by the run itself)."""
-    require_baseline(algorithm)
-    unknown = sorted(set(options) - set(BASELINE_OPTIONS))
-    if unknown:
-        raise ExperimentError(f"baseline {algorithm} takes the options "
-                              f"{', '.join(BASELINE_OPTIONS)}; got {', '.join(unknown)}")
-    exploration = float(options.get("exploration", task.exploration))
-    population = options.get("n_rollouts", BASELINE_POPULATION)
-    if not (math.isfinite(exploration) and exploration > 0):
-        raise ExperimentError(f"exploration must be a finite number > 0, got {exploration}")
-    if not (isinstance(population, int) and not isinstance(population, bool)
-            and 2 <= population <= 10_000):
-        raise ExperimentError(f"n_rollouts must be an integer in [2, 10000], got {population!r}")
-    return exploration, population
-
-
-# --- Optimiser options ----------------------------------------------------------------------
-
-
-def optimizer_option_defaults() -> dict[str, Any]:
-    """Every option of ``pi2kcca.OptimizerConfig`` by name, with its default (read from the
-    bindings, so options added to the core appear here without a change)."""
-    config = pi2kcca.OptimizerConfig()
-    out = {}
-    for name in dir(type(config)):
-        if name.startswith("_") or name in _SET_BY_RUNNER:
-            continue
-        if isinstance(getattr(type(config), name), property):
-            out[name] = getattr(config, name)
-    return out
-
-
-def outer_loop_reading(options: dict[str, Any]) -> str:
-    """Which reading of the KCCA outer loop options give: "paper" (every option of
-    pi2kcca.kcca_paper_reading() at its paper value: the first release, bit for bit), "gated"
-    (none of them given: today's default) or "custom" (docs/algorithms.md, "The outer loop")."""
-    paper = pi2kcca.kcca_paper_reading()
-    if all(options.get(k) == v for k, v in paper.items()):
-        return "paper"
-    if not any(k in options for k in paper):
-        return "gated"
-    return "custom"
-
-
-def option_help(name: str) -> str:
-    doc = getattr(type(pi2kcca.OptimizerConfig()), name).__doc__ or ""
-    # pybind11 prepends a signature line to property docstrings only for methods; keep the text.
-    return " ".join(doc.split())
-
-
-def config_to_dict(config: "pi2kcca.OptimizerConfig") -> dict[str, Any]:
-    """Every option of a config, JSON-able (the record of what a run used)."""
-    out = {}
-    for name in sorted(dir(type(config))):
-        if not name.startswith("_") and isinstance(getattr(type(config), name), property):
-            out[name] = to_jsonable(getattr(config, name))
-    return out
-
-
-def _prepare_options(options: dict[str, Any], dmp: "pi2kcca.Dmp") -> dict[str, Any]:
-    """Options as the Optimizer takes them; a scalar control_cost r means R = r I_M (the
-    command line's form of Eq. (3)'s R)."""
-    out = dict(options)
-    r = out.get("control_cost")
-    if isinstance(r, (int, float)) and not isinstance(r, bool):
-        if not math.isfinite(r):  # inf * I would put inf * 0 = NaN off the diagonal
-            raise ValueError(f"control cost R (control_cost) must be a finite number, got {r}")
-        out["control_cost"] = float(r) * np.eye(dmp.n_basis)
-    return out
-
-
-# The optimiser of a run (runs.py), also made here once per task and algorithm to check the
-# options (check_options).
-def _new_optimizer(task, algorithm: str, seed: int, options: dict[str, Any]):
-    opts = _prepare_options(options, task.dmp)
-    opts.setdefault("exploration", task.exploration)
-    return pi2kcca.Optimizer(task.dmp, task.cost, algorithm=algorithm, seed=seed, **opts)
-
-
-def rollouts_per_iteration(options: dict[str, Any]) -> int:
-    """K, the perturbed roll-outs per iteration that these optimiser options give: their
-    n_rollouts, else the core's default."""
-    return options.get("n_rollouts", pi2kcca.OptimizerConfig().n_rollouts)
+def check_options(task, algorithm: str, options: dict[str, Any]) -> None:
+    """ExperimentError (one line) unless the optimiser ``algorithm`` (one of the four or a
+    baseline) accepts these options on this task."""
+    try:
+        info = optimizer_info(algorithm)
+    except ValueError as error:
+        raise ExperimentError(str(error)) from None
+    info.check(task, options)
 
 
 # --- The plan -------------------------------------------------------------------------------
@@ -183,6 +102,26 @@ class RunSpec:
             "iterations": self.iterations, "option_overrides": dict(self.options),
             "snapshot_iterations": list(self.snapshot_iterations),
         })
+
+
+# What recorded_options found, per (task, algorithm, options): resume asks once per distinct run
+# configuration, not once per stored run.
+_RECORDED: dict[str, dict[str, Any]] = {}
+
+
+def recorded_options(spec: RunSpec) -> dict[str, Any]:
+    """The ``options`` a run of ``spec`` records (its optimiser's full configuration, or a
+    baseline's pycma settings): what resume compares with a stored run."""
+    key = json.dumps([spec.task.sha256, spec.task.base_dir, spec.algorithm,
+                      to_jsonable(dict(spec.options))], sort_keys=True)
+    if key not in _RECORDED:
+        task = task_of(spec.task)
+        _RECORDED[key] = make_optimizer(spec.algorithm, task, 0, dict(spec.options),
+                                        cost=task.cost).options()
+    options = dict(_RECORDED[key])
+    if "seed" in options:  # the one entry that differs between the repeats: the run's seed
+        options["seed"] = spec.seed
+    return options
 
 
 def _safe(name: str) -> str:
@@ -301,14 +240,3 @@ def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | No
         for b in baselines:
             baseline_settings(b, baseline_options(options), task)
     return ExperimentPlan(sources, algorithms, reps, its, seed, options, figs, baselines)
-
-
-def check_options(task, algorithm: str, options: dict[str, Any]) -> None:
-    """ExperimentError (one line) unless the optimiser accepts these options on this task."""
-    unknown = sorted(set(options) - set(optimizer_option_defaults()) - {"exploration"})
-    if unknown:
-        raise ExperimentError(f"unknown optimiser option '{unknown[0]}'")
-    try:
-        _new_optimizer(task, algorithm, 0, options)
-    except (TypeError, ValueError, RuntimeError) as error:
-        raise ExperimentError(f"bad optimiser option: {error}") from None

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from pi2kcca.executors import init_worker, pool_context
+from pi2kcca.export import export_policy
 from pi2kcca.files import to_jsonable, write_json_atomic, write_text_atomic
 from pi2kcca.paper import ALGORITHM_LABELS, PAPER_NUMBERS
 from pi2kcca.plan import BASELINE_LABELS, outer_loop_reading
@@ -259,47 +260,6 @@ def write_figures(results: dict[str, Any], output: str | os.PathLike,
         return figures()
 
 
-def export_policy(task, weights, directory: str | os.PathLike, meta: dict[str, Any]) -> None:
-    """The learned DMP (dmp.json, Dmp.save) and its movement on the task's grid as
-    trajectory.csv and trajectory.json: joint names, times (s), positions, velocities and
-    accelerations, laid out like a ROS trajectory_msgs/JointTrajectory (joint_names, points
-    with positions, velocities, accelerations and time_from_start)."""
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    dmp = task.dmp
-    dmp.weights = np.asarray(weights, dtype=float)
-    dmp.save(str(directory / "dmp.json"), list(task.joint_names))
-    trajectory = dmp.rollout(task.grid)
-    names = list(task.joint_names)
-    times = np.asarray(trajectory.times)
-    pos, vel, acc = (np.asarray(a) for a in (trajectory.positions, trajectory.velocities,
-                                             trajectory.accelerations))
-    # One list of Python floats per row, joined by hand: the shortest repr that reads back
-    # exactly, as csv.writer would write it, in about half the time (a 1,000,000-step
-    # movement took over a minute).
-    rows = np.column_stack([times, pos, vel, acc]).tolist()
-    header = ",".join(["time"] + [f"{n}_position" for n in names] +
-                      [f"{n}_velocity" for n in names] + [f"{n}_acceleration" for n in names])
-    write_text_atomic(directory / "trajectory.csv", "\n".join(
-        [header] + [",".join(map(repr, row)) for row in rows]) + "\n")
-    types = list(getattr(task.chain, "joint_types", ["revolute"] * len(names)))
-    D = len(names)
-    document = {
-        "format": "pi2kcca.trajectory", "format_version": 1, **to_jsonable(meta),
-        "joint_names": names,
-        "units": {n: ("m" if t == "prismatic" else "rad") for n, t in zip(names, types)},
-        "time_unit": "s",
-        "points": [{"time_from_start": row[0], "positions": row[1:1 + D],
-                    "velocities": row[1 + D:1 + 2 * D], "accelerations": row[1 + 2 * D:]}
-                   for row in rows],
-    }
-    # The points are plain floats already; only a non-finite value (JSON has none) needs
-    # to_jsonable's walk over the whole document.
-    finite = all(np.isfinite(a).all() for a in (times, pos, vel, acc))
-    write_json_atomic(directory / "trajectory.json",
-                      document if finite else to_jsonable(document))
-
-
 def write_learned(results: dict[str, Any], output: str | os.PathLike) -> list[Path]:
     """The best repeat's learned DMP and trajectory per task and algorithm (and baseline)."""
     output = Path(output)
@@ -503,21 +463,31 @@ def rollouts_text(st: dict[str, Any], short: bool = False) -> str:
 def success_sentence(results: dict[str, Any], name: str) -> str:
     t = next(iter(results["summary"][name]["algorithms"].values()))["tolerances"]
     return (f"**Success** (the noise-free movement within {t['via_mm']:g} mm of every via point "
-            f"and {t['end_mm']:g} mm of the end point): the share of repeats whose final "
-            "movement succeeds, and the median number of roll-outs until the mean first "
-            "succeeded (on a real robot, roll-outs are the price).")
+            f"and {t['end_mm']:g} mm of the end point), three figures under their own names: "
+            "*success at the end* (the final movement succeeds), *roll-outs to the first "
+            "success* (the median over the repeats of the roll-outs until the mean first "
+            "succeeded; on a real robot, roll-outs are the price) and *reached, kept* (how many "
+            "repeats ever succeeded, and how many of those still succeed at the end).")
+
+
+def kept_text(st: dict[str, Any]) -> str:
+    """"reached, kept" of a summary: e.g. "18, 9" (a results.json of release 0.1.0 has no
+    kept count: "18, -")."""
+    kept = st.get("successes_kept")
+    return f"{st['successes_reached']}, {'-' if kept is None else kept}"
 
 
 def success_table(results: dict[str, Any], name: str) -> list[str]:
-    lines = ["| algorithm | success rate | median roll-outs to success | median via error, mm | "
-             "median end error, mm |", "|---|---:|---:|---:|---:|"]
+    lines = ["| algorithm | success at the end | roll-outs to the first success (median) | "
+             "reached, kept | median via error, mm | median end error, mm |",
+             "|---|---:|---:|---:|---:|---:|"]
     rows = [(MD_LABELS.get(a, a), st)
             for a, st in results["summary"][name]["algorithms"].items()]
     rows += [(baseline_label(b), st) for b, st in baseline_rows(results, name)]
     for label, st in rows:
         lines.append(f"| {label} | {st['successes_at_end']}/{st['repeats']} | "
-                     f"{rollouts_text(st)} | {st['median_max_via_error_mm']:.2f} | "
-                     f"{st['median_end_error_mm']:.2f} |")
+                     f"{rollouts_text(st)} | {kept_text(st)} | "
+                     f"{st['median_max_via_error_mm']:.2f} | {st['median_end_error_mm']:.2f} |")
     return lines
 
 

@@ -25,14 +25,8 @@ from pi2kcca.errors import ExperimentError
 from pi2kcca.files import to_jsonable, write_json_atomic
 from pi2kcca.paper import paper_ordering_reproduced, paper_tables, paper_values
 from pi2kcca.plan import ExperimentPlan, optimizer_option_defaults
-from pi2kcca.runs import (
-    FORMAT_VERSION,
-    _need,
-    median_rollouts_to_success,
-    tolerances_of,
-    validate_run,
-    versions,
-)
+from pi2kcca.records import RunRecord, _need, validate_run
+from pi2kcca.runs import FORMAT_VERSION, median_rollouts_to_success, tolerances_of, versions
 from pi2kcca.task_files import TaskSource, preset_differences, task_of
 
 RESULTS_FORMAT = "pi2kcca.results"
@@ -63,7 +57,7 @@ DEFINITIONS = {
 # as before.
 BASELINES_DEFINITION = (
     "summary.TASK.baselines: the same statistics for pycma's CMA-ES and separable CMA-ES "
-    "(pi2kcca.baselines) on the same task, repeats, iterations and roll-outs per iteration K "
+    "(pi2kcca.optimizers) on the same task, repeats, iterations and roll-outs per iteration K "
     "(pycma's popsize), from the demonstration's weights with sigma0 = sqrt(exploration); "
     "not part of the paper's tables nor of its ordering")
 
@@ -77,31 +71,32 @@ def _quartiles(values: Iterable[float]) -> tuple[float, float, float]:
     return float(q1), float(median), float(q3)
 
 
-def summarise(runs: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def summarise(runs: Sequence[RunRecord]) -> dict[str, Any]:
     """The statistics of one (task, algorithm) over its repeats."""
-    finals = [r["final_cost"] for r in runs]
-    declines = [r["decline_rate"] for r in runs if r["decline_rate"] is not None]
+    finals = [r.final_cost for r in runs]
+    declines = [r.decline_rate for r in runs if r.decline_rate is not None]
     best = min(range(len(runs)), key=lambda i: finals[i])
     q1, median, q3 = _quartiles(finals)
-    via = [max(r["via_errors_mm"]) if r["via_errors_mm"] else 0.0 for r in runs]
-    ends = [r["end_error_mm"] for r in runs]
-    to_success = [r["success"]["rollouts_to_success"] for r in runs]
+    via = [max(r.via_errors_mm) if r.via_errors_mm else 0.0 for r in runs]
+    ends = [r.end_error_mm for r in runs]
+    to_success = [r.success.rollouts_to_success for r in runs]
     return {
         "repeats": len(runs),
-        "best": finals[best], "best_repeat": runs[best]["repeat"],
+        "best": finals[best], "best_repeat": runs[best].repeat,
         "q1": q1, "median": median, "q3": q3,
         "mean": float(np.mean(finals)), "worst": float(np.max(finals)),
         "average_decline_rate": float(np.mean(declines)) if declines else None,
         "median_decline_rate": float(np.median(declines)) if declines else None,
         "median_max_via_error_mm": float(np.median(via)),
-        "best_run_via_errors_mm": runs[best]["via_errors_mm"],
-        "best_run_end_error_mm": runs[best]["end_error_mm"],
+        "best_run_via_errors_mm": runs[best].via_errors_mm,
+        "best_run_end_error_mm": runs[best].end_error_mm,
         "median_end_error_mm": float(np.median(ends)),
-        "success_rate": sum(bool(r["success"]["at_end"]) for r in runs) / len(runs),
-        "successes_at_end": sum(bool(r["success"]["at_end"]) for r in runs),
-        "successes_reached": sum(n is not None for n in to_success),
+        "success_rate": sum(r.success.at_end for r in runs) / len(runs),
+        "successes_at_end": sum(r.success.at_end for r in runs),
+        "successes_reached": sum(r.success.reached for r in runs),
+        "successes_kept": sum(r.success.kept for r in runs),
         "median_rollouts_to_success": median_rollouts_to_success(to_success),
-        "tolerances": runs[0]["success"]["tolerances"],
+        "tolerances": runs[0].success.tolerances,
     }
 
 
@@ -125,7 +120,7 @@ def describe_task(source: TaskSource, figure_iteration: int) -> dict[str, Any]:
     })
 
 
-def aggregate(plan: ExperimentPlan, records: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def aggregate(plan: ExperimentPlan, records: Sequence[RunRecord]) -> dict[str, Any]:
     """The content of results.json: the plan, the tasks, every run and the summaries beside the
     paper's values. Deterministic: the same plan gives the same aggregate, whatever the
     workers (timings go under ``execution``, added by the caller)."""
@@ -134,7 +129,7 @@ def aggregate(plan: ExperimentPlan, records: Sequence[dict[str, Any]]) -> dict[s
     for source in plan.tasks:
         stats = {}
         for a in plan.algorithms:
-            runs = [r for r in records if r["task"] == source.name and r["algorithm"] == a]
+            runs = [r for r in records if r.task == source.name and r.algorithm == a]
             stats[a] = summarise(runs)
         # An edited copy of a preset that kept its name is not the paper's task.
         paper = paper_values(source.name, tables) if not preset_differences(source) else None
@@ -148,7 +143,7 @@ def aggregate(plan: ExperimentPlan, records: Sequence[dict[str, Any]]) -> dict[s
         if plan.baselines:
             summary[source.name]["baselines"] = {
                 b: summarise([r for r in records
-                              if r["task"] == source.name and r["algorithm"] == b])
+                              if r.task == source.name and r.algorithm == b])
                 for b in plan.baselines}
     definitions = dict(DEFINITIONS)
     if plan.baselines:
@@ -162,7 +157,7 @@ def aggregate(plan: ExperimentPlan, records: Sequence[dict[str, Any]]) -> dict[s
         "default_options": to_jsonable(optimizer_option_defaults()),
         "tasks": {s.name: describe_task(s, plan.figure_iterations[s.name]) for s in plan.tasks},
         "summary": summary,
-        "runs": list(records),
+        "runs": [r.to_json() for r in records],
     }
 
 

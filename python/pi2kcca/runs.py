@@ -1,10 +1,15 @@
-"""One run: the optimiser from the task's demonstration DMP through ``iterations`` updates
-(``execute_run``) and its record (``RUN_FORMAT``; JSON-able, written whole by the caller);
-reading a stored record back (``read_run_record``, ``load_stored_run``, ``validate_run``); and
-the smaller facts of a run: its success, a note on a large task, the versions it ran with.
+"""One run, the one run loop of the library (``run``): an optimiser (``pi2kcca.optimizers``)
+improves a task's DMP, the roll-outs measured by an evaluator (``pi2kcca.evaluators``: the
+task's cost on the model, MuJoCo, or a user's function), for ``iterations`` updates; its record
+is a ``pi2kcca.records.RunRecord``. ``pi2kcca run``, ``reproduce``, ``sweep``, the comparison,
+the baselines and learning with MuJoCo in the loop all run through it, and ``write_run_folder``
+writes a run's folder as ``pi2kcca run`` does (run.json, the policy files, the figures).
 
-A record depends only on its RunSpec (its seed included, see ``plan.derive_seed``), so it is the
-same whichever process or machine performs the run.
+Also here: reading a stored record back (``load_stored_run``), and the smaller facts of a run:
+the task of a run folder, a note on a large task, the versions it ran with.
+
+A record depends only on its RunSpec and evaluator (its seed included, see
+``plan.derive_seed``), so it is the same whichever process or machine performs the run.
 """
 
 from __future__ import annotations
@@ -20,94 +25,136 @@ import numpy as np
 
 import pi2kcca
 from pi2kcca.errors import ExperimentError
+from pi2kcca.evaluators import Evaluator, ModelEvaluator, totals
 from pi2kcca.files import to_jsonable
-from pi2kcca.plan import RunSpec, _new_optimizer, config_to_dict
-from pi2kcca.task_files import task_of
-
-RUN_FORMAT = "pi2kcca.run"
-# A run of a baseline (pi2kcca.baselines): the same structure, another optimiser.
-BASELINE_RUN_FORMAT = "pi2kcca.baseline_run"
-# The version of the run records and of the package's other formats, which take it from here
-# (plan.json, results.json, a failed attempt's file).
-FORMAT_VERSION = 1
+from pi2kcca.optimizers import make_optimizer
+from pi2kcca.plan import RunSpec, recorded_options
+from pi2kcca.records import RunRecord, Success, read_run_record
+from pi2kcca.task_files import TaskSource, task_of
 
 
 # --- One run ----------------------------------------------------------------------------------
 
 
-def policy_trajectory(task, weights) -> "pi2kcca.Trajectory":
+def policy_trajectory(task, weights) -> pi2kcca.Trajectory:
     """The movement of the task's DMP with other weights (D x M), on the task's grid."""
     return task.dmp.rollout(task.grid, np.asarray(weights, dtype=float))
 
 
-def execute_run(spec: RunSpec,
-                on_iteration: Callable[[int, Any], None] | None = None,
-                should_stop: Callable[[], bool] | None = None,
-                until_success: bool = False) -> dict[str, Any]:
-    """Performs one run and returns its record (JSON-able). on_iteration(p, optimizer) is called
-    after update p = 1..P (the command line's `run` prints the learning curve with it). If
-    should_stop() is true after an update p < P, the run ends there: its record is of the p
-    updates made, with ``interrupted_after_iteration`` = p (`run` after Ctrl-C). With
-    ``until_success``, the run ends after the first update whose noise-free mean meets the
-    task's tolerances (the SuccessTracker's first_iteration), with ``stopped_at_success`` = p
-    in its record (`run --until-success`); a run that never meets them does all P updates,
-    and a demonstration that meets them already gets one update."""
-    task = task_of(spec.task)
-    optimizer = _new_optimizer(task, spec.algorithm, spec.seed, dict(spec.options))
+# on_iteration(p, cost, details): J of the mean after p updates, and of the iteration that
+# rolled out around that mean its entries of the optimiser's history (best_cost, mode, ...;
+# empty for the final mean, around which nothing is rolled out).
+OnIteration = Callable[[int, float, dict[str, Any]], None]
+
+
+def run(spec: RunSpec, evaluator: Evaluator | None = None, *,
+        on_iteration: OnIteration | None = None,
+        should_stop: Callable[[], bool] | None = None,
+        until_success: bool = False, task: Any = None,
+        initial_weights: np.ndarray | None = None) -> RunRecord:
+    """Performs one run and returns its record.
+
+    ``evaluator`` measures the roll-outs (default: the task's cost on the model, which the
+    paper's four algorithms compute themselves in one C++ call per iteration). Every iteration
+    rolls out the K samples and the mean they are drawn around (K + 1 evaluations: the mean's is
+    the learning curve, so no iteration evaluates it twice); the final mean is evaluated once
+    more. ``on_iteration`` (see OnIteration) is called for p = 0, 1, ..., as soon as J of the
+    mean after p updates is known. If should_stop() is true after an update p < P, the run ends
+    there: its record is of the p updates made, with ``interrupted_after_iteration`` = p (`run`
+    after Ctrl-C). With ``until_success``, the run ends after the first update whose
+    noise-free mean meets the task's tolerances, with ``stopped_at_success`` = p (`run
+    --until-success`); a run that never meets them does all P updates, and a demonstration that
+    meets them already gets one update. ``task``: the built task of spec.task (default: built
+    from it); ``initial_weights`` (D, M): where the search starts (default: the task's DMP).
+    """
+    task = task_of(spec.task) if task is None else task
+    evaluator = ModelEvaluator(task) if evaluator is None else evaluator
+    optimizer = make_optimizer(spec.algorithm, task, spec.seed, dict(spec.options),
+                               cost=evaluator.cost, initial_weights=initial_weights)
+    mean = optimizer.mean
     wanted = set(spec.snapshot_iterations)
-    snapshots = {}
-    if 0 in wanted:
-        snapshots["0"] = optimizer.mean
-    success = pi2kcca.SuccessTracker(task, optimizer.n_rollouts)
-    success.observe(0, optimizer.mean)
+    snapshots = {"0": mean} if 0 in wanted else {}
+    success = evaluator.success_tracker(optimizer.n_rollouts)
+    success.observe(0, mean)
+    curve: list[float] = []  # curve[p]: J of the mean after p updates
     stopped = succeeded = None
     for p in range(1, spec.iterations + 1):
-        optimizer.step()
-        success.observe(p, optimizer.mean)
-        if p in wanted:
-            snapshots[str(p)] = optimizer.mean
+        if optimizer.has_step:
+            cost = optimizer.step()
+        else:
+            samples = optimizer.ask()
+            costs = evaluator.costs(np.concatenate([samples, mean[None]]))
+            cost = float(totals(costs[-1:])[0])
+            optimizer.tell(costs[:-1], cost)
+        curve.append(cost)
         if on_iteration is not None:
-            on_iteration(p, optimizer)
+            on_iteration(p - 1, cost, optimizer.last_iteration())
+        mean = optimizer.mean
+        success.observe(p, mean)
+        if p in wanted:
+            snapshots[str(p)] = mean
         if until_success and success.first_iteration is not None:
             succeeded = p
             break
         if should_stop is not None and p < spec.iterations and should_stop():
             stopped = p
             break
-    final_cost = float(optimizer.evaluate_mean())
-    history = {k: to_jsonable(v) for k, v in optimizer.history.items()}
-    # history["noise_free_cost"][p] is J of the mean iteration p sampled around, i.e. after p
-    # updates; the final J completes the curve.
-    curve = [float(c) for c in optimizer.history["noise_free_cost"]] + [final_cost]
-    final_weights = optimizer.mean
-    report = task.evaluate(policy_trajectory(task, final_weights))
-    evaluation = report.to_dict()
+    final_cost = (optimizer.evaluate_mean() if optimizer.has_step
+                  else float(totals(evaluator.costs(mean[None]))[0]))
+    curve.append(final_cost)
+    if on_iteration is not None:
+        on_iteration(len(curve) - 1, final_cost, {})
+    report, measured = evaluator.report(mean)
     j0 = curve[0]
-    record = {
-        "format": RUN_FORMAT, "format_version": FORMAT_VERSION,
-        "pi2kcca_version": pi2kcca.__version__,
+    return RunRecord(
         **spec.settings(),
-        "options": config_to_dict(optimizer.config),
-        "initial_cost": j0,
-        "final_cost": final_cost,
-        "decline_rate": (j0 - final_cost) / j0 if j0 > 0 else None,
-        "learning_curve": curve,
-        "via_errors_mm": list(report.via_errors_mm),
-        "end_error_mm": float(report.end_error_mm),
-        "within_tolerances": bool(report.within_tolerances),
-        "success": success_record(success, task),
-        "joint_limit_violations": len(report.joint_limit_violations),
-        "velocity_limit_violations": len(report.velocity_limit_violations),
-        "evaluation": evaluation,
-        "history": history,
-        "final_weights": final_weights,
-        "snapshots": snapshots,
-    }
-    if stopped is not None:
-        record["interrupted_after_iteration"] = stopped
-    if succeeded is not None:
-        record["stopped_at_success"] = succeeded
-    return to_jsonable(record)
+        options=optimizer.options(),
+        initial_cost=j0, final_cost=final_cost,
+        decline_rate=(j0 - final_cost) / j0 if j0 > 0 else None,
+        learning_curve=curve,
+        via_errors_mm=[float(e) for e in report.via_errors_mm],
+        end_error_mm=float(report.end_error_mm),
+        within_tolerances=bool(report.within_tolerances),
+        success=success_of(success, task),
+        joint_limit_violations=len(report.joint_limit_violations),
+        velocity_limit_violations=len(report.velocity_limit_violations),
+        evaluation=to_jsonable(report.to_dict()),
+        history=optimizer.history(),
+        final_weights=to_jsonable(mean),
+        snapshots=to_jsonable(snapshots),
+        pi2kcca_version=pi2kcca.__version__,
+        evaluator=evaluator.name,
+        interrupted_after_iteration=stopped, stopped_at_success=succeeded,
+        measured=to_jsonable(measured) if measured is not None else None)
+
+
+# The previous release's name of run() (pi2kcca.experiment re-exports it).
+execute_run = run
+
+
+def learn(task, algorithm: str = "pi2_cma_kcca", iterations: int | None = None, seed: int = 0,
+          evaluator: Evaluator | None = None, **options: Any) -> RunRecord:
+    """run() on a built task (pi2kcca.load_task(...)), for scripts: ``algorithm`` (one of
+    pi2kcca.optimizers.optimizer_names()), the task's iterations unless given, the optimiser's
+    options by name, the roll-outs measured by ``evaluator`` (default: the task's cost)."""
+    iterations = task.iterations if iterations is None else iterations
+    if not isinstance(iterations, int) or isinstance(iterations, bool) or iterations < 1:
+        raise ValueError(f"iterations must be a whole number >= 1, got {iterations!r}")
+    source = TaskSource(task.name, task.toml, ".", task.name)
+    spec = RunSpec(source, algorithm, 0, seed, iterations, tuple(sorted(options.items())), ())
+    return run(spec, evaluator, task=task)
+
+
+def success_of(tracker, task) -> Success:
+    """A run's Success from its tracker (pi2kcca.SuccessTracker's interface): the task's
+    tolerances, the first iteration and roll-outs (K per iteration; the noise-free evaluations
+    of the mean are not counted) at which the noise-free mean met them, whether the final mean
+    does, and the tool's errors after every iteration (docs/tasks.md, "Success")."""
+    return Success(tolerances=tolerances_of(task), first_iteration=tracker.first_iteration,
+                   rollouts_to_success=tracker.rollouts_to_success,
+                   at_end=bool(tracker.at_end),
+                   max_via_error_curve_mm=[float(e) for e in tracker.max_via_error_curve_mm],
+                   end_error_curve_mm=[float(e) for e in tracker.end_error_curve_mm])
 
 
 def task_of_run_folder(directory: Path, name: Any, task: str | None = None):
@@ -148,6 +195,10 @@ def task_of_run_folder(directory: Path, name: Any, task: str | None = None):
     return task_of(source)
 
 
+# The version of the package's formats other than the run record's (plan.json, results.json, a
+# failed attempt's file; records.RUN_FORMAT_VERSION is the run record's).
+FORMAT_VERSION = 1
+
 # Above this many time steps a task's runs and files are large enough to say so up front (the
 # presets have 301 to 501).
 LARGE_TASK_STEPS = 100_000
@@ -184,21 +235,6 @@ def median_rollouts_to_success(rollouts: Sequence[int | None]) -> float | None:
     return None if math.isinf(median) else median
 
 
-def success_record(tracker: "pi2kcca.SuccessTracker", task) -> dict[str, Any]:
-    """The ``success`` part of a run record, from the run's SuccessTracker: the task's
-    tolerances, the first iteration and roll-outs (K per iteration; the noise-free evaluations
-    of the mean are not counted) at which the noise-free mean met them, whether the final mean
-    does, and the tool's errors after every iteration (docs/tasks.md, "Success")."""
-    return {
-        "tolerances": tolerances_of(task),
-        "first_iteration": tracker.first_iteration,
-        "rollouts_to_success": tracker.rollouts_to_success,
-        "at_end": bool(tracker.at_end),
-        "max_via_error_curve_mm": list(tracker.max_via_error_curve_mm),
-        "end_error_curve_mm": list(tracker.end_error_curve_mm),
-    }
-
-
 def versions() -> dict[str, str]:
     import matplotlib
 
@@ -210,83 +246,30 @@ def versions() -> dict[str, str]:
 # --- Stored runs ------------------------------------------------------------------------------
 
 
-def read_run_record(path: Path) -> dict[str, Any] | None:
-    """A complete run record from ``path``; None if there is none, or if the file is not one:
-    unreadable, not JSON, cut short (e.g. by a full disk, or by an editor or a copy that was
-    interrupted), another kind of file, or a record with parts missing."""
-    try:
-        record = json.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    if not isinstance(record, dict) or record.get("format") not in (RUN_FORMAT,
-                                                                     BASELINE_RUN_FORMAT):
-        return None
-    try:
-        validate_run(record)
-    except ValueError:
-        return None
-    return record
-
-
-def load_stored_run(spec: RunSpec, runs_dir: Path,
-                    options: dict[str, Any] | None = None) -> dict[str, Any] | None:
+def load_stored_run(spec: RunSpec, runs_dir: Path) -> RunRecord | None:
     """The stored record of a run if there is one made with the same settings; None if there is
     none (or it is unreadable, e.g. from a disk that filled up: the run is simply redone).
-    ExperimentError if it was made with other settings, which resume must not mix in.
-    ``options``: the options the run's record would hold (default: the optimiser's full
-    configuration; a baseline's come from ``baselines.recorded_options``)."""
+    ExperimentError if it was made with other settings, which resume must not mix in."""
     path = spec.file(runs_dir)
     record = read_run_record(path)
     if record is None:
         return None
+    stored = {**record.settings(), "pi2kcca_version": record.pi2kcca_version,
+              "options": record.options}
     expected = spec.settings()
     # The library's version and the optimiser's full configuration count too: a stored run
     # from another version, or made when a default was different, is not this run.
     expected["pi2kcca_version"] = pi2kcca.__version__
-    expected["options"] = options if options is not None else config_to_dict(_new_optimizer(
-        task_of(spec.task), spec.algorithm, spec.seed, dict(spec.options)).config)
+    expected["options"] = recorded_options(spec)
     for key, value in expected.items():
-        if record.get(key) != value:
-            stored = record.get(key)
-            shown = (f"{key} {stored!r}, not {value!r}"
-                     if key != "options" or not isinstance(stored, dict) else
+        if stored.get(key) != value:
+            old = stored.get(key)
+            shown = (f"{key} {old!r}, not {value!r}"
+                     if key != "options" or not isinstance(old, dict) else
                      "optimiser options " + ", ".join(
-                         f"{k} {stored.get(k)!r}, not {v!r}" for k, v in value.items()
-                         if stored.get(k) != v))
+                         f"{k} {old.get(k)!r}, not {v!r}" for k, v in value.items()
+                         if old.get(k) != v))
             raise ExperimentError(
                 f"{path} was made with other settings ({shown}); use another --output, or run "
                 "without --resume to redo it")
     return record
-
-
-# --- The structure of a record ----------------------------------------------------------------
-
-
-def _need(obj, key, kind, where):
-    if not isinstance(obj, dict) or key not in obj:
-        raise ValueError(f"{where}: missing '{key}'")
-    if isinstance(obj[key], bool) and kind is not bool or not isinstance(obj[key], kind):
-        raise ValueError(f"{where}.{key}: expected {kind}, got {type(obj[key]).__name__}")
-    return obj[key]
-
-
-def validate_run(run: dict[str, Any], where: str = "run") -> None:
-    """Checks the structure of one run record; ValueError naming the first problem."""
-    number = (int, float)
-    for key, kind in (("task", str), ("algorithm", str), ("repeat", int), ("seed", int),
-                      ("iterations", int), ("final_cost", number), ("initial_cost", number),
-                      ("decline_rate", (*number, type(None))), ("learning_curve", list),
-                      ("via_errors_mm", list), ("end_error_mm", number),
-                      ("success", dict),
-                      ("options", dict), ("history", dict), ("final_weights", list),
-                      ("snapshots", dict), ("evaluation", dict)):
-        _need(run, key, kind, where)
-    if len(run["learning_curve"]) != run["iterations"] + 1:
-        raise ValueError(f"{where}.learning_curve: {len(run['learning_curve'])} values, "
-                         f"expected iterations + 1 = {run['iterations'] + 1}")
-    if run["learning_curve"][-1] != run["final_cost"]:
-        raise ValueError(f"{where}: final_cost is not the last learning_curve value")
-    for key, values in run["history"].items():
-        if not isinstance(values, list) or len(values) != run["iterations"]:
-            raise ValueError(f"{where}.history.{key}: expected one value per iteration")
-    _need(run["options"], "algorithm", str, f"{where}.options")

@@ -467,36 +467,3 @@ class Simulator:
 def simulate(task, trajectory, controller: Controller | None = None) -> SimulationReport:
     """The SimulationReport of a trajectory on the task's grid, tracked in MuJoCo."""
     return Simulator(task, controller, threads=1).simulate(trajectory)
-
-
-def learn(task, algorithm: str = "pi2", iterations: int | None = None, seed: int = 0,
-          controller: Controller | None = None, threads: int | None = None,
-          on_iteration: Callable[[int, float], None] | None = None,
-          **options) -> dict[str, Any]:
-    """Learning with the simulator in the loop: Optimizer.external's ask/tell, each roll-out's
-    cost (a total per roll-out) from its simulated, tracked motion; the K roll-outs and the
-    mean of an iteration are one batch of mujoco.rollout. Returns final_weights (D, M) and
-    learning_curve (the mean's simulated cost before each update and after the last)."""
-    simulator = Simulator(task, controller, threads)
-    options.setdefault("exploration", task.exploration)
-    optimizer = pi2kcca.Optimizer.external(task.dmp.weights, task.dmp.basis_matrix(task.grid),
-                                           algorithm=algorithm, seed=seed, **options)
-    iterations = task.iterations if iterations is None else iterations
-    if iterations < 1:
-        raise ValueError(f"iterations must be >= 1, got {iterations}")
-    curve = []
-    for p in range(iterations):
-        samples = np.asarray(optimizer.ask())
-        if samples.ndim != 3:
-            raise ValueError("learning in the simulator needs noise that is constant in time "
-                             "(samples (K, D, M))")
-        batch = np.concatenate([samples, np.asarray(optimizer.mean)[None]], axis=0)
-        costs = simulator.costs(batch)
-        curve.append(float(costs[-1]))
-        optimizer.tell(costs[:-1], noise_free_cost=float(costs[-1]))
-        if on_iteration is not None:
-            on_iteration(p + 1, curve[-1])
-    final = np.asarray(optimizer.mean)
-    curve.append(float(simulator.costs(final[None])[0]))
-    return {"final_weights": final, "learning_curve": curve, "algorithm": algorithm,
-            "seed": seed, "iterations": iterations}

@@ -405,8 +405,8 @@ def summarise_sweep(sweep: Sweep, jobs, records, failures) -> dict[str, Any]:
     for (spec, _, c), record in zip(jobs, records):
         runs.append({"configuration": sweep.config_id(c), "task": spec.task.name,
                      "algorithm": spec.algorithm, "repeat": spec.repeat, "seed": spec.seed,
-                     "final_cost": None if record is None else record["final_cost"],
-                     "decline_rate": None if record is None else record["decline_rate"]})
+                     "final_cost": None if record is None else record.final_cost,
+                     "decline_rate": None if record is None else record.decline_rate})
     ranking: dict[str, dict[str, list[dict[str, Any]]]] = {}
     for source in sweep.tasks:
         task = task_of(source)

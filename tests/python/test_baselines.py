@@ -1,4 +1,4 @@
-"""pycma's CMA-ES and separable CMA-ES as baselines (pi2kcca.baselines, issue 14): they see the
+"""pycma's CMA-ES and separable CMA-ES as baselines (pi2kcca.optimizers, issue 14): they see the
 task as the four algorithms do (the same roll-outs, the same cost), start at the demonstration's
 weights with sigma0 = sqrt(exploration), use no global random state, and go through the
 comparison's protocol. pycma is the real library (the `baselines` extra), not a stand-in."""
@@ -13,7 +13,8 @@ import pytest
 
 import pi2kcca
 from pi2kcca import comparison
-from pi2kcca.baselines import BASELINES, execute_baseline_run, import_cma
+from pi2kcca.optimizers import BASELINES, import_cma
+from pi2kcca.runs import run as execute_baseline_run
 from pi2kcca.errors import ExperimentError
 from pi2kcca.plan import RunSpec
 from pi2kcca.task_files import resolve_task, task_of
@@ -43,10 +44,10 @@ def test_the_first_iteration_samples_around_the_demonstration_with_sigma0_sqrt_e
         costs = [task.cost.total(task.dmp.rollout(task.grid, (w0.ravel() + math.sqrt(exploration)
                                                               * zk).reshape(w0.shape)))
                  for zk in z]
-        assert record["history"]["best_cost"][0] == pytest.approx(min(costs), rel=1e-4)
-        assert record["learning_curve"][0] == pytest.approx(
+        assert record.history["best_cost"][0] == pytest.approx(min(costs), rel=1e-4)
+        assert record.learning_curve[0] == pytest.approx(
             task.cost.total(task.dmp.rollout(task.grid, w0)), rel=1e-12)
-        assert record["options"]["sigma0"] == math.sqrt(exploration)
+        assert record.options["sigma0"] == math.sqrt(exploration)
 
 
 def test_same_seed_same_run_whatever_numpys_global_state():
@@ -54,39 +55,39 @@ def test_same_seed_same_run_whatever_numpys_global_state():
     np.random.seed(12345)
     np.random.standard_normal(100)
     again = execute_baseline_run(spec(seed=3))
-    assert again["learning_curve"] == first["learning_curve"]
-    assert again["final_weights"] == first["final_weights"]
+    assert again.learning_curve == first.learning_curve
+    assert again.final_weights == first.final_weights
     other = execute_baseline_run(spec(seed=4))
-    assert other["learning_curve"] != first["learning_curve"]
+    assert other.learning_curve != first.learning_curve
 
 
 def test_separable_and_full_cma_share_the_first_population_and_then_differ():
     sep = execute_baseline_run(spec("sep_cma_es", iterations=8))
     full = execute_baseline_run(spec("cma_es", iterations=8))
     # (to pycma's relative 3e-5, see above)
-    assert sep["history"]["best_cost"][0] == pytest.approx(full["history"]["best_cost"][0],
+    assert sep.history["best_cost"][0] == pytest.approx(full.history["best_cost"][0],
                                                            rel=1e-4)
-    assert sep["learning_curve"][-1] != full["learning_curve"][-1]
-    assert sep["options"]["CMA_diagonal"] is True and full["options"]["CMA_diagonal"] is False
+    assert sep.learning_curve[-1] != full.learning_curve[-1]
+    assert sep.options["CMA_diagonal"] is True and full.options["CMA_diagonal"] is False
 
 
 def test_a_baseline_learns_the_task():
     # 80 iterations of separable CMA-ES on the two-via SCARA task: the noise-free cost falls
     # by more than 5x (measured: 1.0e10 to about 5e8), the record is a run record's shape.
     record = execute_baseline_run(spec("sep_cma_es", iterations=80, exploration=300.0))
-    curve = record["learning_curve"]
+    curve = record.learning_curve
     assert len(curve) == 81 and all(math.isfinite(c) for c in curve)
     assert curve[-1] < curve[0] / 5
-    assert record["final_cost"] == curve[-1]
-    success = record["success"]
-    assert len(success["end_error_curve_mm"]) == 81
+    assert record.final_cost == curve[-1]
+    success = record.success
+    assert len(success.end_error_curve_mm) == 81
     task = task_of(resolve_task("scara-two-via"))
-    report = task.evaluate(task.dmp.rollout(task.grid, np.asarray(record["final_weights"])))
-    assert record["via_errors_mm"] == list(report.via_errors_mm)
+    report = task.evaluate(task.dmp.rollout(task.grid, np.asarray(record.final_weights)))
+    assert record.via_errors_mm == list(report.via_errors_mm)
 
 
 def test_bad_options_are_refused_with_their_values():
-    with pytest.raises(ExperimentError, match="unknown baseline 'pycma'"):
+    with pytest.raises(ValueError, match="unknown optimizer 'pycma'; expected one of pi2, "):
         execute_baseline_run(spec("pycma"))
     with pytest.raises(ExperimentError, match="takes the options exploration, n_rollouts; got "
                                               "kcca_t_max"):

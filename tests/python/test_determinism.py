@@ -165,7 +165,7 @@ def test_the_cpp_demo_and_the_python_api_give_the_same_bits(demo, tmp_path, task
         cpp = demo_run(demo, tmp_path, task, algorithm, seed, iterations)
         assert cpp["pi2kcca_version"] == pi2kcca.__version__
         spec = RunSpec(resolve_task(task), algorithm, 0, seed, iterations, (), ())
-        python = execute_run(spec)
+        python = execute_run(spec).to_json()
         assert cpp["exploration"] == python["options"]["exploration"]
         assert_same_run(cpp, python)
 

@@ -213,7 +213,7 @@ def test_cli_reproduce_on_ray_matches_local(tmp_path):
 def test_cli_lists_the_failed_runs(monkeypatch, tmp_path, capsys):
     from pi2kcca import cli, runs
 
-    original = runs.execute_run
+    original = runs.run
 
     def failing(spec, *rest):
         if spec.key == KEYS[2]:
@@ -221,7 +221,7 @@ def test_cli_lists_the_failed_runs(monkeypatch, tmp_path, capsys):
         return original(spec, *rest)
 
     # With one worker the runs are performed in this process, so the patch applies.
-    monkeypatch.setattr(runs, "execute_run", failing)
+    monkeypatch.setattr(runs, "run", failing)
     status = cli.main(["reproduce", "--tasks", "scara-one-via", "--algorithms", "pi2,pi2_cma_kcca",
                        "--repeats", "2", "--iterations", "3", "--workers", "1", "--retries", "0",
                        "-o", str(tmp_path)])

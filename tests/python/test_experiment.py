@@ -463,13 +463,13 @@ def test_a_run_is_reproducible_from_its_record():
     spec = plan.runs()[0]
     record = execute_run(spec)
     task = pi2kcca.load_task("scara-one-via")
-    opt = pi2kcca.Optimizer(task.dmp, task.cost, algorithm="pi2_cma_kcca", seed=record["seed"],
+    opt = pi2kcca.Optimizer(task.dmp, task.cost, algorithm="pi2_cma_kcca", seed=record.seed,
                             exploration=task.exploration)
     opt.run(2)
-    np.testing.assert_array_equal(opt.mean, record["snapshots"]["2"])
+    np.testing.assert_array_equal(opt.mean, record.snapshots["2"])
     opt.run(2)
-    np.testing.assert_array_equal(opt.mean, record["final_weights"])
-    assert opt.evaluate_mean() == record["final_cost"]
+    np.testing.assert_array_equal(opt.mean, record.final_weights)
+    assert opt.evaluate_mean() == record.final_cost
 
 
 def test_default_plan_is_the_papers_evaluation():
@@ -571,16 +571,16 @@ def test_until_success_ends_a_run_at_the_first_iteration_that_meets_the_toleranc
     for seed in range(6):  # every repeat of reproduce meets them within 7-13 iterations
         spec = RunSpec(source, "pi2_cma", 0, seed, 40, (), ())
         full = execute_run(spec)
-        first = full["success"]["first_iteration"]
+        first = full.success.first_iteration
         if first is not None and first > 0:
             break
     else:
         pytest.fail("no seed of 0..5 met the tolerances within 40 iterations")
     short = execute_run(spec, until_success=True)
-    assert short["stopped_at_success"] == first and "interrupted_after_iteration" not in short
+    assert short.stopped_at_success == first and short.interrupted_after_iteration is None
     # The same run, cut there: the same curve and mean after `first` updates.
-    assert short["learning_curve"][:-1] == full["learning_curve"][:first]
-    assert len(short["learning_curve"]) == first + 1
-    assert short["success"]["first_iteration"] == first and short["success"]["at_end"]
-    assert short["success"]["rollouts_to_success"] == full["success"]["rollouts_to_success"]
-    assert "stopped_at_success" not in full
+    assert short.learning_curve[:-1] == full.learning_curve[:first]
+    assert len(short.learning_curve) == first + 1
+    assert short.success.first_iteration == first and short.success.at_end
+    assert short.success.rollouts_to_success == full.success.rollouts_to_success
+    assert full.stopped_at_success is None

@@ -16,8 +16,13 @@ PACKAGE = Path(__file__).resolve().parents[2] / "python" / "pi2kcca"
 NOT_NODES = {"__init__", "_core"}
 
 
-def modules() -> dict[str, Path]:
-    return {p.stem: p for p in sorted(PACKAGE.glob("*.py")) if p.stem not in NOT_NODES}
+def modules() -> dict[str, list[Path]]:
+    """The package's modules and subpackages (one node each: a subpackage's files together),
+    with their files."""
+    out = {p.stem: [p] for p in sorted(PACKAGE.glob("*.py")) if p.stem not in NOT_NODES}
+    for init in sorted(PACKAGE.glob("*/__init__.py")):
+        out[init.parent.name] = sorted(init.parent.glob("*.py"))
+    return out
 
 
 def imported_modules(path: Path, known: set[str]) -> set[str]:
@@ -50,7 +55,8 @@ def imported_modules(path: Path, known: set[str]) -> set[str]:
 def import_graph() -> dict[str, set[str]]:
     found = modules()
     known = set(found)
-    return {name: imported_modules(path, known) - {name} for name, path in found.items()}
+    return {name: set().union(*(imported_modules(p, known) for p in paths)) - {name}
+            for name, paths in found.items()}
 
 
 def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
@@ -84,7 +90,8 @@ def test_the_graph_is_read_from_the_sources():
     # The parse finds the package's modules and their imports (a changed layout would
     # otherwise test nothing).
     graph = import_graph()
-    assert {"cli", "experiment", "executors", "sweep", "report"} <= set(graph)
+    assert {"cli", "experiment", "executors", "sweep", "report", "optimizers"} <= set(graph)
+    assert "optimizers" in graph["plan"]
     assert "experiment" in graph["cli"] and "executors" in graph["experiment"]
 
 
@@ -122,3 +129,17 @@ def test_the_runner_keeps_the_names_of_the_documented_workflow():
     assert sorted(experiment.__all__) == sorted(owners)
     for name, module in owners.items():
         assert getattr(experiment, name) is getattr(module, name), name
+
+
+# The largest modules today (issue 24 goal: none over 600 lines); a module may not grow past
+# this list's figure, and a new module must stay within the limit.
+LINE_LIMIT = 600
+GRANDFATHERED = {"cli": 1400, "report": 900}
+
+
+def test_no_module_grows_past_its_limit():
+    for name, paths in modules().items():
+        for path in paths:
+            lines = len(path.read_text(encoding="utf-8").splitlines())
+            limit = GRANDFATHERED.get(path.stem if len(paths) == 1 else "", LINE_LIMIT)
+            assert lines <= limit, f"{path.name} has {lines} lines (at most {limit})"

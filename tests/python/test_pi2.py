@@ -272,10 +272,10 @@ def _sanitized() -> bool:
 
 def _pinned_measures(preset, algorithm, options):
     """J after 40 updates, the sum of the covariances and of the mean (float.hex), seed 5."""
-    from pi2kcca.plan import _new_optimizer
+    from pi2kcca.optimizers import core_optimizer
     from pi2kcca.task_files import resolve_task, task_of
 
-    opt = _new_optimizer(task_of(resolve_task(preset)), algorithm, 5, options)
+    opt = core_optimizer(task_of(resolve_task(preset)), algorithm, 5, options)
     opt.run(40)
     assert opt.exploration_scale == 1.0
     assert "exploration_scale" not in opt.history

@@ -14,12 +14,12 @@ import sys
 import pytest
 
 from pi2kcca import cli, executors
-from pi2kcca.baselines import import_cma
+from pi2kcca.optimizers import import_cma
 from pi2kcca.output import output_status
 from pi2kcca.paper import ALGORITHMS, paper_ordering_reproduced
 from pi2kcca.plan import BASELINE_LABELS, BASELINES, derive_seed, make_plan
 from pi2kcca.results import validate_results
-from pi2kcca.runs import BASELINE_RUN_FORMAT, RUN_FORMAT, read_run_record
+from pi2kcca.records import RUN_FORMAT, read_run_record
 from pi2kcca.task_files import resolve_task, task_of
 
 cma = import_cma()
@@ -89,9 +89,9 @@ def test_the_baselines_get_only_exploration_and_n_rollouts_of_the_options():
     assert dict(four.options) == options
     assert dict(baseline.options) == {"n_rollouts": 6, "exploration": 150.0}
     record = executors.execute_spec(baseline)
-    assert record["options"]["n_rollouts"] == 6
-    assert record["options"]["sigma0"] == math.sqrt(150.0)
-    assert len(record["history"]["best_cost"]) == 2
+    assert record.options["n_rollouts"] == 6
+    assert record.options["sigma0"] == math.sqrt(150.0)
+    assert len(record.history["best_cost"]) == 2
 
 
 def test_unknown_or_repeated_baselines_are_refused():
@@ -109,11 +109,11 @@ def test_the_runs_are_stored_with_their_seeds_and_results_json_holds_them(folder
     for b in BASELINES:
         for r in range(2):
             record = load(run_file(folder, b, r))
-            assert record["format"] == BASELINE_RUN_FORMAT
+            assert record["format"] == RUN_FORMAT  # one format for every optimiser
             assert record["seed"] == derive_seed(0, TASK, b, r)
             assert record["options"]["pycma"] == cma.__version__
             assert len(record["learning_curve"]) == 4
-            assert read_run_record(run_file(folder, b, r)) == record  # a complete record
+            assert read_run_record(run_file(folder, b, r)).to_json() == record  # complete
     assert load(run_file(folder, "pi2", 0))["format"] == RUN_FORMAT
     results = load(folder / "results.json")
     validate_results(results)
@@ -200,16 +200,18 @@ def test_resume_keeps_the_finished_baseline_runs_and_redoes_a_missing_one(folder
     copy = tmp_path / "copy"
     shutil.copytree(folder, copy)
     kept = run_file(copy, "cma_es", 0)
-    marked = {**load(kept), "marker": "kept by resume"}  # a reused file is read, not redone
+    # A reused file is read, not redone: a mark in a field of the record that resume does not
+    # compare comes through to results.json.
+    marked = {**load(kept), "command": "kept by resume"}
     kept.write_text(json.dumps(marked), encoding="utf-8")
     missing = run_file(copy, "sep_cma_es", 1)
     original = load(missing)
     missing.unlink()
     assert reproduce(copy, "--baselines", "--resume") == 0
-    assert load(kept)["marker"] == "kept by resume"
+    assert load(kept)["command"] == "kept by resume"
     assert load(missing) == original
     results = load(copy / "results.json")
-    assert any(r.get("marker") for r in results["runs"])
+    assert any(r.get("command") == "kept by resume" for r in results["runs"])
 
 
 def test_resume_with_baselines_of_a_folder_made_without_adds_them(folder, tmp_path):

@@ -10,7 +10,9 @@ import numpy as np
 import pi2kcca
 import pytest
 from pi2kcca import cli
-from pi2kcca.simulation import Controller, Simulator, learn, simulate
+from pi2kcca.evaluators import MujocoEvaluator
+from pi2kcca.runs import learn
+from pi2kcca.simulation import Controller, Simulator, simulate
 
 G = 9.81
 
@@ -145,18 +147,23 @@ def test_bad_input_is_refused_naming_it(scara):
 
 
 def test_learning_in_the_loop_is_deterministic_and_lowers_the_cost(scara):
-    a = learn(scara, "pi2", iterations=4, seed=3, threads=2)
-    b = learn(scara, "pi2", iterations=4, seed=3, threads=1)
-    np.testing.assert_array_equal(a["final_weights"], b["final_weights"])
-    assert a["learning_curve"] == b["learning_curve"]
-    assert len(a["learning_curve"]) == 5
-    assert a["learning_curve"][-1] < a["learning_curve"][0]
-    # The batch's costs are those of one simulation each.
+    a = learn(scara, "pi2", iterations=4, seed=3, evaluator=MujocoEvaluator(scara, threads=2))
+    b = learn(scara, "pi2", iterations=4, seed=3, evaluator=MujocoEvaluator(scara, threads=1))
+    np.testing.assert_array_equal(a.final_weights, b.final_weights)
+    assert a.learning_curve == b.learning_curve
+    assert len(a.learning_curve) == 5 and a.evaluator == "mujoco"
+    assert a.learning_curve[-1] < a.learning_curve[0]
+    # The run's record holds the simulation of its final movement.
+    assert a.measured["via_errors_mm"] == pytest.approx(
+        simulate(scara, scara.dmp.rollout(scara.grid, a.final_weights)).via_errors_mm)
+    # The batch's costs are those of one simulation each, and the curve's first value is the
+    # demonstration's simulated cost.
     sim = Simulator(scara)
-    w = np.stack([scara.dmp.weights, a["final_weights"]])
+    w = np.stack([scara.dmp.weights, a.final_weights])
     costs = sim.costs(w)
-    one = sim.simulate(scara.dmp.rollout(scara.grid, a["final_weights"]))
+    one = sim.simulate(scara.dmp.rollout(scara.grid, a.final_weights))
     assert costs[1] == pytest.approx(one.cost, rel=1e-12)
+    assert a.learning_curve[0] == costs[0] and a.learning_curve[-1] == costs[1]
 
 
 def test_cli_run_with_mujoco_then_simulate(tmp_path, capsys):
@@ -171,7 +178,7 @@ def test_cli_run_with_mujoco_then_simulate(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "via point 2:" in text and "peak torques:" in text
     saved = json.loads((out / "simulation.json").read_text())
-    assert saved["via_errors_mm"] == pytest.approx(record["simulation"]["via_errors_mm"])
+    assert saved["via_errors_mm"] == pytest.approx(record["measured"]["via_errors_mm"])
 
 
 def test_cli_simulate_refuses_a_folder_that_is_not_a_run(tmp_path, capsys):

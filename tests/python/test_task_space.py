@@ -3,6 +3,7 @@ with forward kinematics computed independently (KinematicsSolver.position), the 
 paper's presets, success records of runs, and the command line on the new presets."""
 
 import json
+import types
 import subprocess
 import sys
 
@@ -13,6 +14,7 @@ import pi2kcca
 from pi2kcca.paper import ALGORITHMS
 from pi2kcca.plan import RunSpec
 from pi2kcca.results import summarise
+from pi2kcca.records import Success
 from pi2kcca.runs import execute_run
 from pi2kcca.task_files import TaskSource, task_of
 
@@ -129,31 +131,32 @@ def test_a_run_records_when_it_first_succeeded():
     spec = RunSpec(source, "pi2_cma", 0, 5, iterations, (),
                    tuple(range(iterations + 1)))
     record = execute_run(spec)
-    success = record["success"]
+    success = record.success
     task = task_of(source)
-    met = [task.tip_errors(np.asarray(record["snapshots"][str(p)])).within_tolerances
+    met = [task.tip_errors(np.asarray(record.snapshots[str(p)])).within_tolerances
            for p in range(iterations + 1)]
     assert any(met), "the loose tolerances should be met within 12 iterations"
     first = met.index(True)
-    assert success["first_iteration"] == first
-    assert success["rollouts_to_success"] == first * 10
-    assert success["at_end"] == met[-1] == record["within_tolerances"]
-    assert success["tolerances"] == {"via_mm": 40.0, "end_mm": 5.0, "orientation_deg": 2.0}
-    assert len(success["max_via_error_curve_mm"]) == iterations + 1
-    assert success["max_via_error_curve_mm"][-1] == pytest.approx(max(record["via_errors_mm"]))
+    assert success.first_iteration == first
+    assert success.rollouts_to_success == first * 10
+    assert success.at_end == met[-1] == record.within_tolerances
+    assert success.tolerances == {"via_mm": 40.0, "end_mm": 5.0, "orientation_deg": 2.0}
+    assert len(success.max_via_error_curve_mm) == iterations + 1
+    assert success.max_via_error_curve_mm[-1] == pytest.approx(max(record.via_errors_mm))
 
 
 def test_summary_counts_successes_and_the_median_roll_outs():
     def run(first, at_end):
-        return {"final_cost": 1.0, "decline_rate": 0.5, "repeat": 0, "via_errors_mm": [1.0],
-                "end_error_mm": 1.0,
-                "success": {"rollouts_to_success": first, "at_end": at_end,
-                            "tolerances": {"via_mm": 1.0, "end_mm": 5.0,
-                                           "orientation_deg": 2.0}}}
+        # What summarise reads of a RunRecord.
+        return types.SimpleNamespace(
+            final_cost=1.0, decline_rate=0.5, repeat=0, via_errors_mm=[1.0], end_error_mm=1.0,
+            success=Success({"via_mm": 1.0, "end_mm": 5.0, "orientation_deg": 2.0},
+                            None if first is None else first // 10, first, at_end, [], []))
 
     s = summarise([run(100, True), run(300, True), run(None, False)])
     assert s["successes_at_end"] == 2 and s["success_rate"] == pytest.approx(2 / 3)
     assert s["successes_reached"] == 2 and s["median_rollouts_to_success"] == 300
+    assert s["successes_kept"] == 2
     s = summarise([run(100, True), run(None, False), run(None, False)])
     assert s["median_rollouts_to_success"] is None  # fewer than half succeeded
 

@@ -112,10 +112,10 @@ def cli_run_cases(corpus: Corpus) -> None:
                text="pi2kcca run scara-one-via --max-rollouts 10000020")
     for name, args, words in [
         ("until-success-with-a-value", ["--until-success=yes"], ("--until-success",)),
-        ("until-success-in-the-simulator", ["--evaluator", "mujoco", "--until-success"],
-         ("--until-success", "--evaluator mujoco")),
-        ("animate-in-the-simulator", ["--evaluator", "mujoco", "--animate"],
-         ("--animate", "--evaluator mujoco")),
+        # The simulator's roll-outs go through ask()/tell(), which take noise constant in time.
+        ("time-varying-noise-in-the-simulator", ["--evaluator", "mujoco", "--algorithm", "pi2",
+                                                 "--time-varying-noise"],
+         ("time_varying_noise", "constant in time")),
         ("unknown-evaluator", ["--evaluator", "gazebo"], ("--evaluator", "gazebo")),
         ("time-varying-noise-with-kcca", ["--time-varying-noise"], ("time_varying_noise",)),
         ("quiet-and-jsonl", ["--jsonl"], ("--jsonl", "--quiet")),

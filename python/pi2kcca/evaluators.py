@@ -1,0 +1,149 @@
+"""Evaluators: what measures the cost of a roll-out for the run loop (``pi2kcca.runs.run``).
+
+- ``ModelEvaluator``: the task's own cost on the planning model (Eq. (17) or the task-space
+  cost), computed in C++. The optimisers that can (the paper's four) measure it themselves in
+  one C++ call per iteration (``PolicyOptimizer.step``): the fast path.
+- ``MujocoEvaluator``: each roll-out executed on the robot's rigid-body dynamics in MuJoCo,
+  tracked by a controller, and the task's cost of the tracked motion (pi2kcca.simulation).
+- ``ExternalEvaluator``: a user's function from weight matrices to costs: a robot, another
+  simulator, a cost the library does not have. The optimiser asks for K weight matrices and is
+  told their costs (ask/tell).
+
+An evaluator gives the costs of a batch of weight matrices (B, D, M), the C++ Cost that the
+optimiser may use itself (``cost``, None where the evaluator measures), a success tracker (the
+tool's errors of the noise-free mean after every update, by default on the planning model) and
+the report of the final movement.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, Protocol
+
+import numpy as np
+
+import pi2kcca
+
+
+class Evaluator(Protocol):
+    name: str  # "model", "mujoco" or "external" (RunRecord.evaluator)
+    cost: Any  # a C++ Cost the optimiser may measure roll-outs with itself, or None
+
+    def costs(self, weights: np.ndarray) -> np.ndarray:
+        """The costs of B weight matrices (B, D, M): (B,) totals, or (B, N) per time step."""
+
+    def success_tracker(self, n_rollouts: int) -> Any:
+        """A tracker with observe(p, weights), first_iteration, rollouts_to_success, at_end,
+        max_via_error_curve_mm, end_error_curve_mm (pi2kcca.SuccessTracker's interface)."""
+
+    def report(self, weights: np.ndarray) -> tuple[Any, dict[str, Any] | None]:
+        """The final movement's TaskReport, and what else the evaluator measured (or None)."""
+
+
+def totals(costs: np.ndarray) -> np.ndarray:
+    """(B,) total costs from (B,) totals or (B, N) per-step costs."""
+    costs = np.asarray(costs, dtype=float)
+    return costs if costs.ndim == 1 else costs.sum(axis=1)
+
+
+class ModelEvaluator:
+    """The task's cost on the planning model (C++)."""
+
+    name = "model"
+
+    def __init__(self, task):
+        self.task = task
+        self.cost = task.cost
+        self._rollouts: dict[int, Any] = {}
+
+    def costs(self, weights: np.ndarray) -> np.ndarray:
+        w = np.asarray(weights, dtype=float)
+        rollout = self._rollouts.get(w.shape[0])
+        if rollout is None:  # one per batch size, made once
+            rollout = self._rollouts[w.shape[0]] = pi2kcca.DmpRollout(
+                self.task.dmp, self.task.grid, batch_size=w.shape[0])
+        rollout.run(w)
+        return np.asarray(self.cost.evaluate_batch(rollout))
+
+    def success_tracker(self, n_rollouts: int):
+        return pi2kcca.SuccessTracker(self.task, n_rollouts)
+
+    def report(self, weights: np.ndarray):
+        return self.task.evaluate(self.task.dmp.rollout(self.task.grid, weights)), None
+
+
+class MujocoEvaluator:
+    """Each roll-out executed in MuJoCo (pi2kcca.simulation.Simulator): the task's cost of the
+    simulated, tracked motion. Success is measured on the commanded movement (the model's
+    kinematics), the final movement's simulation is reported beside it."""
+
+    name = "mujoco"
+    cost = None
+
+    def __init__(self, task, controller=None, threads: int | None = None):
+        from pi2kcca.simulation import Simulator
+
+        self.task = task
+        self.simulator = Simulator(task, controller, threads)
+        self.last_simulation = None  # the SimulationReport of the last report()
+
+    def costs(self, weights: np.ndarray) -> np.ndarray:
+        return self.simulator.costs(weights)
+
+    def success_tracker(self, n_rollouts: int):
+        return pi2kcca.SuccessTracker(self.task, n_rollouts)
+
+    def report(self, weights: np.ndarray):
+        movement = self.task.dmp.rollout(self.task.grid, weights)
+        self.last_simulation = self.simulator.simulate(movement)
+        return self.task.evaluate(movement), self.last_simulation.to_dict()
+
+
+class ExternalEvaluator:
+    """A user's cost function: ``cost_fn(weights)`` takes B weight matrices (B, D, M) and returns
+    their costs, (B,) totals or (B, N) per time step of the task's grid. Success is measured on
+    the planning model unless ``success_tracker`` (a function of K giving a tracker with the
+    interface of pi2kcca.SuccessTracker) is given."""
+
+    name = "external"
+    cost = None
+
+    def __init__(self, task, cost_fn: Callable[[np.ndarray], Any],
+                 success_tracker: Callable[[int], Any] | None = None):
+        if not callable(cost_fn):
+            raise TypeError(f"cost_fn must be callable as cost_fn(weights (B, D, M)), got "
+                            f"{type(cost_fn).__name__}")
+        self.task = task
+        self._fn = cost_fn
+        self._tracker = success_tracker
+
+    def costs(self, weights: np.ndarray) -> np.ndarray:
+        w = np.asarray(weights, dtype=float)
+        out = np.asarray(self._fn(w), dtype=float)
+        n = self.task.grid.n_steps
+        if out.shape not in ((w.shape[0],), (w.shape[0], n)):
+            raise ValueError(f"the cost function returned shape {out.shape} for {w.shape[0]} "
+                             f"weight matrices; expected ({w.shape[0]},) totals or "
+                             f"({w.shape[0]}, {n}) per time step")
+        if not np.isfinite(out).all():
+            raise ValueError("the cost function returned a cost that is not finite")
+        return out
+
+    def success_tracker(self, n_rollouts: int):
+        if self._tracker is not None:
+            return self._tracker(n_rollouts)
+        return pi2kcca.SuccessTracker(self.task, n_rollouts)
+
+    def report(self, weights: np.ndarray):
+        return self.task.evaluate(self.task.dmp.rollout(self.task.grid, weights)), None
+
+
+def make_evaluator(name: str, task, **settings) -> Evaluator:
+    """The evaluator called ``name`` ("model" or "mujoco"; "external" needs cost_fn)."""
+    if name == "model":
+        return ModelEvaluator(task)
+    if name == "mujoco":
+        return MujocoEvaluator(task, **settings)
+    if name == "external":
+        return ExternalEvaluator(task, **settings)
+    raise ValueError(f"unknown evaluator '{name}'; expected model, mujoco or external")

@@ -1,0 +1,59 @@
+"""The optimisers of DMP weights behind one interface (``PolicyOptimizer``: ask, tell, mean,
+history, options; ``step`` where the cost is built in), made by name (``make_optimizer``).
+
+Registered: the paper's four algorithms (``_pi2``: PI^2, PI^2-CMA, PI^2-KCCA, PI^2-CMA-KCCA, the
+C++ core) and pycma's CMA-ES and separable CMA-ES as baselines (``_pycma``). A new optimiser is
+one file here that registers itself, plus its import below.
+"""
+
+from pi2kcca.optimizers._interface import (
+    OptimizerInfo,
+    PolicyOptimizer,
+    make_optimizer,
+    optimizer_info,
+    optimizer_names,
+    register,
+)
+from pi2kcca.optimizers._pi2 import (
+    Pi2Optimizer,
+    check_options,
+    config_to_dict,
+    core_optimizer,
+    core_options,
+    option_help,
+    optimizer_option_defaults,
+    outer_loop_reading,
+    rollouts_per_iteration,
+)
+from pi2kcca.optimizers._pycma import (
+    BASELINE_OPTIONS,
+    BASELINE_POPULATION,
+    BASELINES,
+    PycmaOptimizer,
+    baseline_settings,
+    import_cma,
+)
+
+__all__ = [
+    "BASELINES",
+    "BASELINE_OPTIONS",
+    "BASELINE_POPULATION",
+    "OptimizerInfo",
+    "Pi2Optimizer",
+    "PolicyOptimizer",
+    "PycmaOptimizer",
+    "baseline_settings",
+    "check_options",
+    "config_to_dict",
+    "core_optimizer",
+    "core_options",
+    "import_cma",
+    "make_optimizer",
+    "option_help",
+    "optimizer_info",
+    "optimizer_names",
+    "optimizer_option_defaults",
+    "outer_loop_reading",
+    "register",
+    "rollouts_per_iteration",
+]
