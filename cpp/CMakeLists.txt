@@ -4,6 +4,7 @@ add_library(pi2kcca_core STATIC
   src/cma/covariance_update.cpp
   src/common/checks.cpp
   src/common/files.cpp
+  src/common/sha256.cpp
   src/common/time_grid.cpp
   src/dmp/demonstration.cpp
   src/dmp/dmp.cpp

@@ -1,6 +1,7 @@
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
 add_executable(pi2kcca_tests
+  test_common.cpp
   test_cost.cpp
   test_task_space_cost.cpp
   test_dmp.cpp

@@ -5,6 +5,7 @@
 #include "pi2kcca/common/checks.hpp"
 #include "pi2kcca/common/files.hpp"
 #include "pi2kcca/common/numerical_error.hpp"
+#include "pi2kcca/common/sha256.hpp"
 #include "pi2kcca/common/time_grid.hpp"
 #include "pi2kcca/dmp/demonstration.hpp"
 #include "pi2kcca/dmp/dmp.hpp"
