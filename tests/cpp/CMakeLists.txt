@@ -12,8 +12,13 @@ add_executable(pi2kcca_tests
   test_outer_loop.cpp
   test_kinematics_threads.cpp
   test_credit.cpp
+  # The demo's JSON text, which must be the Python package's (cpp/apps/json_text.hpp).
+  test_json_text.cpp
+  ${PROJECT_SOURCE_DIR}/cpp/apps/json_text.cpp
 )
-target_link_libraries(pi2kcca_tests PRIVATE pi2kcca::core GTest::gtest_main Threads::Threads)
+target_include_directories(pi2kcca_tests PRIVATE ${PROJECT_SOURCE_DIR}/cpp/apps)
+target_link_libraries(pi2kcca_tests PRIVATE pi2kcca::core GTest::gtest_main Threads::Threads
+                      nlohmann_json::nlohmann_json)
 target_compile_definitions(pi2kcca_tests PRIVATE
   PI2KCCA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 include(GoogleTest)
