@@ -64,6 +64,8 @@ pi2kcca_embed_text_files(
         sawyer-one-via-task)
 
 if(PI2KCCA_BUILD_APPS)
-  add_executable(pi2kcca_demo apps/pi2kcca_demo.cpp)
-  target_link_libraries(pi2kcca_demo PRIVATE pi2kcca::core)
+  # The demo and the writer of its run folder (the format of the Python package's `pi2kcca run`).
+  add_executable(pi2kcca_demo apps/pi2kcca_demo.cpp apps/run_folder.cpp apps/json_text.cpp)
+  target_link_libraries(pi2kcca_demo PRIVATE pi2kcca::core nlohmann_json::nlohmann_json)
+  target_compile_options(pi2kcca_demo PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-Wall -Wextra -Wpedantic>)
 endif()

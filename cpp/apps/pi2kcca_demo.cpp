@@ -1,19 +1,24 @@
 // pi2kcca_demo: the C++ core on its own, without Python. Runs one via-point task end to end:
 // loads it (a preset embedded in the library, or a TOML task file), improves the
-// demonstration's DMP with one of the four algorithms, prints the noise-free cost after every
-// iteration, then the Cartesian via-point and end-point errors of the learned movement.
+// demonstration's DMP with one of the four algorithms (the core's Optimizer::step() and
+// SuccessTracker, the loop of the Python package's runs.execute_run), prints the noise-free
+// cost after every iteration, then the Cartesian via-point and end-point errors of the learned
+// movement.
 //
 //   pi2kcca_demo [TASK] [--algorithm A] [--iterations N] [--seed S] [--exploration X]
-//                [--output FILE]
+//                [--output DIR | --output FILE.json]
 //
 // TASK is a preset name (scara-two-via by default) or a task file. Mistakes are one line on
-// stderr and exit status 2. --output also writes the run as JSON, every number with 17
-// significant digits (so it reads back bit for bit), with the keys of a run record of the
-// Python package (learning_curve, history, final_weights, ...): the same task, algorithm and
-// seed give the same numbers from `pi2kcca run` (tests/python/test_determinism.py).
+// stderr and exit status 2. --output DIR writes the run folder of `pi2kcca run` (run_folder.hpp):
+// run.json, a run record of the format "pi2kcca.run" with every key of the Python package's,
+// and the learned policy as dmp.json, trajectory.csv and trajectory.json, so that `pi2kcca
+// animate DIR` and `pi2kcca simulate DIR` take it; `pi2kcca run` draws figures besides, the demo
+// does not. A path ending in .json writes the record alone to that file (the demo's first
+// --output form, now in the "pi2kcca.run" format). Numbers have 17 significant digits, so they
+// read back bit for bit: the same task, algorithm and seed give the same record from
+// `pi2kcca run` (tests/python/test_determinism.py).
 
 #include <cerrno>
-#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
@@ -21,24 +26,26 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
-#include <vector>
 
-#include "pi2kcca/common/files.hpp"
 #include "pi2kcca/pi2kcca.hpp"
-#include "pi2kcca/tasks/task.hpp"
+#include "run_folder.hpp"
 
 namespace {
 
 constexpr const char* kUsage =
     "usage: pi2kcca_demo [TASK] [--algorithm A] [--iterations N] [--seed S] [--exploration X]\n"
-    "                    [--output FILE]\n"
+    "                    [--output DIR | --output FILE.json]\n"
     "  TASK           a preset (scara-one-via, scara-two-via, sawyer-one-via) or a task file\n"
     "                 (default: scara-two-via)\n"
     "  --algorithm    pi2, pi2_cma, pi2_kcca or pi2_cma_kcca (default: pi2_cma_kcca)\n"
     "  --iterations   updates (default: the task's, 80 for the presets)\n"
     "  --seed         the optimiser's seed (default: 0)\n"
     "  --exploration  lambda_init (default: the task's)\n"
-    "  --output       also write the run as JSON to FILE (numbers exact to the last bit)\n";
+    "  --output       also write the run folder of `pi2kcca run` to DIR: run.json (the run\n"
+    "                 record, format pi2kcca.run), dmp.json, trajectory.csv and trajectory.json\n"
+    "                 (no figures); `pi2kcca animate DIR` and `pi2kcca simulate DIR` take it.\n"
+    "                 A path ending in .json gets the run record alone. Numbers are exact to\n"
+    "                 the last bit (17 significant digits)\n";
 
 // A mistake on the command line: reported as one line, exit status 2.
 struct UsageError : std::runtime_error {
@@ -96,7 +103,8 @@ bool parse(int argc, char** argv, Options& options) {
       options.exploration = parse_double(arg, value());
     } else if (arg == "--output") {
       options.output = value();
-      if (options.output->empty()) throw UsageError("--output: expected a file name");
+      if (options.output->empty())
+        throw UsageError("--output: expected a folder (or a file name ending in .json)");
     } else if (arg.rfind("-", 0) == 0) {
       throw UsageError("unknown option '" + arg + "' (try --help)");
     } else if (have_task) {
@@ -109,102 +117,9 @@ bool parse(int argc, char** argv, Options& options) {
   return true;
 }
 
-// --- JSON for --output: numbers with 17 significant digits, which round-trip exactly ------
-
-std::string json_number(double x) {
-  if (!std::isfinite(x)) return "null";  // JSON has no NaN; the Python records write null too
-  char text[32];
-  std::snprintf(text, sizeof text, "%.17g", x);
-  return text;
-}
-
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char escape[8];
-      std::snprintf(escape, sizeof escape, "\\u%04x", c);
-      out += escape;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
-
-template <typename T, typename Format>
-std::string json_list(const std::vector<T>& values, Format format) {
-  std::string out = "[";
-  for (std::size_t i = 0; i < values.size(); ++i) out += (i ? ", " : "") + format(values[i]);
-  return out + "]";
-}
-
-std::string json_numbers(const std::vector<double>& values) {
-  return json_list(values, json_number);
-}
-
-std::string run_json(const Options& options, const pi2kcca::Task& task,
-                     const pi2kcca::OptimizerConfig& config, int iterations,
-                     const pi2kcca::Optimizer& optimizer, double final_cost,
-                     const pi2kcca::TaskReport& report) {
-  const auto& history = optimizer.history();
-  std::vector<double> noise_free, best, mean, decline;
-  std::vector<std::string> modes, notes;
-  std::vector<bool> fallback;
-  std::vector<std::vector<double>> correlations;
-  for (const pi2kcca::IterationRecord& r : history) {
-    noise_free.push_back(r.noise_free_cost);
-    best.push_back(r.best_cost);
-    mean.push_back(r.mean_cost);
-    decline.push_back(r.decline_rate);
-    modes.push_back(pi2kcca::to_string(r.mode));
-    notes.push_back(r.note);
-    fallback.push_back(r.kcca_fallback);
-    correlations.emplace_back(r.correlations.data(),
-                              r.correlations.data() + r.correlations.size());
-  }
-  // The learning curve as the Python runner defines it: J of the mean each iteration sampled
-  // around (J after p updates), then J after the last update.
-  std::vector<double> curve = noise_free;
-  curve.push_back(final_cost);
-  std::vector<std::vector<double>> weights;
-  for (int d = 0; d < optimizer.n_dofs(); ++d) {
-    weights.emplace_back();
-    for (int i = 0; i < optimizer.n_basis(); ++i) weights.back().push_back(optimizer.mean()(d, i));
-  }
-  const bool kcca = optimizer.outer_loop() != nullptr;
-  std::string out = "{\n";
-  const auto field = [&out](const char* key, const std::string& value, bool last = false) {
-    out += std::string("  ") + json_string(key) + ": " + value + (last ? "\n" : ",\n");
-  };
-  field("format", json_string("pi2kcca.demo-run"));
-  field("format_version", "1");
-  field("pi2kcca_version", json_string(pi2kcca::kVersion));
-  field("task", json_string(task.name()));
-  field("algorithm", json_string(options.algorithm));
-  field("seed", std::to_string(options.seed));
-  field("iterations", std::to_string(iterations));
-  field("exploration", json_number(config.exploration));
-  field("initial_cost", json_number(curve.front()));
-  field("final_cost", json_number(final_cost));
-  field("learning_curve", json_numbers(curve));
-  std::string h = "{\"noise_free_cost\": " + json_numbers(noise_free) +
-                  ", \"best_cost\": " + json_numbers(best) + ", \"mean_cost\": " + json_numbers(mean);
-  if (kcca)
-    h += ", \"mode\": " + json_list(modes, json_string) +
-         ", \"decline_rate\": " + json_numbers(decline) +
-         ", \"correlations\": " + json_list(correlations, json_numbers) +
-         ", \"kcca_fallback\": " +
-         json_list(fallback, [](bool b) { return std::string(b ? "true" : "false"); }) +
-         ", \"note\": " + json_list(notes, json_string);
-  field("history", h + "}");
-  field("final_weights", json_list(weights, json_numbers));
-  field("via_errors_mm", json_numbers(report.via_errors_mm));
-  field("end_error_mm", json_number(report.end_error_mm), true);
-  return out + "}\n";
+bool ends_with(const std::string& text, const std::string& suffix) {
+  return text.size() >= suffix.size() &&
+         text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 }  // namespace
@@ -227,6 +142,10 @@ int main(int argc, char** argv) {
     config.exploration = options.exploration.value_or(task.exploration());
     config.seed = options.seed;
     const int iterations = options.iterations.value_or(task.iterations());
+    // The old form, a .json file, takes the record alone; anything else is a run folder,
+    // checked before the run so that a folder that cannot be written costs no wait.
+    const bool record_only = options.output && ends_with(*options.output, ".json");
+    if (options.output && !record_only) pi2kcca::demo::prepare_folder(*options.output);
     pi2kcca::Optimizer optimizer(task.dmp(), task.cost(), config);
 
     std::printf("pi2kcca %s demo: %s (%s)\n", pi2kcca::kVersion, task.name().c_str(),
@@ -235,23 +154,33 @@ int main(int argc, char** argv) {
                 options.algorithm.c_str(), iterations,
                 static_cast<unsigned long long>(options.seed), config.exploration,
                 task.n_joints(), task.grid().n_steps());
-    const double initial = optimizer.evaluate_mean();
-    std::printf("  iteration %4d  J = %.6e\n", 0, initial);
-    double cost = initial;
-    // Success: when the noise-free mean first meets the task's tolerances.
+    const bool kcca = optimizer.outer_loop() != nullptr;
+    // Line p: J after p updates, and (p >= 1) the best roll-out of update p and the mode the
+    // next iteration explores in.
+    const auto print_iteration = [&](int p, double cost) {
+      if (p == 0) {
+        std::printf("  iteration %4d  J = %.6e\n", 0, cost);
+        return;
+      }
+      const pi2kcca::IterationRecord& record = optimizer.history()[p - 1];
+      std::printf("  iteration %4d  J = %.6e  best roll-out %.4e%s%s\n", p, cost,
+                  record.best_cost, kcca ? "  mode " : "",
+                  kcca ? pi2kcca::to_string(record.mode).c_str() : "");
+    };
+    // The loop of runs.execute_run. Success: when the noise-free mean first meets the task's
+    // tolerances.
     pi2kcca::SuccessTracker success(task, config.n_rollouts);
     success.observe(0, optimizer.mean());
     for (int p = 1; p <= iterations; ++p) {
       optimizer.step();
-      cost = optimizer.evaluate_mean();
       success.observe(p, optimizer.mean());
-      const pi2kcca::IterationRecord& record = optimizer.history().back();
-      const bool kcca = config.algorithm == pi2kcca::Algorithm::kPi2Kcca ||
-                        config.algorithm == pi2kcca::Algorithm::kPi2CmaKcca;
-      std::printf("  iteration %4d  J = %.6e  best roll-out %.4e%s%s\n", p, cost,
-                  record.best_cost, kcca ? "  mode " : "",
-                  kcca ? pi2kcca::to_string(record.mode).c_str() : "");
+      // Update p rolled out the mean after p - 1 updates beside its samples and recorded its
+      // J: that completes line p - 1 without a roll-out of its own.
+      print_iteration(p - 1, optimizer.history().back().noise_free_cost);
     }
+    const double cost = optimizer.evaluate_mean();  // J after the last update
+    print_iteration(iterations, cost);
+    const double initial = optimizer.history().front().noise_free_cost;
 
     const pi2kcca::Trajectory learned = task.dmp().rollout(optimizer.mean(), task.grid());
     const pi2kcca::TaskReport report = task.evaluate(learned);
@@ -269,12 +198,6 @@ int main(int argc, char** argv) {
     else
       std::printf("never met; ");
     std::printf("%s at the end\n", report.within_tolerances ? "met" : "not met");
-    if (options.output) {
-      pi2kcca::write_file_atomically(
-          *options.output,
-          run_json(options, task, config, iterations, optimizer, cost, report));
-      std::printf("wrote the run to %s\n", options.output->c_str());
-    }
     const std::size_t violations =
         report.joint_limit_violations.size() + report.velocity_limit_violations.size();
     if (violations == 0) {
@@ -285,9 +208,29 @@ int main(int argc, char** argv) {
       for (const auto& v : report.velocity_limit_violations)
         std::printf("limit violation: %s\n", v.describe().c_str());
     }
+    if (options.output) {
+      pi2kcca::demo::RunSettings settings;
+      settings.seed = options.seed;
+      settings.iterations = iterations;
+      settings.exploration = options.exploration;
+      settings.command = pi2kcca::demo::command_line("pi2kcca_demo", argc, argv);
+      const auto record =
+          pi2kcca::demo::run_record(task, settings, optimizer, success, cost, report);
+      if (record_only) {
+        pi2kcca::demo::write_record(*options.output, record);
+        std::printf("wrote the run record to %s\n", options.output->c_str());
+      } else {
+        std::string files;
+        for (const std::string& name :
+             pi2kcca::demo::write_run_folder(*options.output, task, record, optimizer.mean()))
+          files += (files.empty() ? "" : ", ") + name;
+        std::printf("wrote %s to %s/\n", files.c_str(), options.output->c_str());
+      }
+    }
     return 0;
   } catch (const std::invalid_argument& error) {
-    // An unknown task or algorithm, or a bad task file: the user's to fix.
+    // An unknown task or algorithm, a bad task file, or an output folder that cannot be
+    // written: the user's to fix.
     std::fprintf(stderr, "pi2kcca_demo: %s\n", error.what());
     return 2;
   } catch (const std::exception& error) {

@@ -27,9 +27,12 @@ gtest_discover_tests(pi2kcca_tests DISCOVERY_TIMEOUT 60)
 # The demo binary end to end on its default preset, briefly: the C++-only path from a task to
 # the via-point errors. And a user mistake must fail (exit status 2), not crash.
 if(TARGET pi2kcca_demo)
-  add_test(NAME pi2kcca_demo.default_task COMMAND pi2kcca_demo --iterations 3)
+  # With --output DIR: the run folder of `pi2kcca run` (tests/python/test_determinism.py
+  # compares its files with the Python package's).
+  add_test(NAME pi2kcca_demo.default_task COMMAND pi2kcca_demo --iterations 3
+           --output "${CMAKE_CURRENT_BINARY_DIR}/demo-run")
   set_tests_properties(pi2kcca_demo.default_task PROPERTIES
-    PASS_REGULAR_EXPRESSION "iteration    3  J = .*via point 2 at 3.6 s: Cartesian error")
+    PASS_REGULAR_EXPRESSION "iteration    0  J = [^\n]*\n  iteration    1  J = .*iteration    3  J = .*via point 2 at 3.6 s: Cartesian error.*wrote run.json, dmp.json, trajectory.csv, trajectory.json to [^\n]*demo-run/\n$")
   add_test(NAME pi2kcca_demo.every_algorithm COMMAND pi2kcca_demo sawyer-one-via
            --algorithm pi2 --iterations 2 --seed 7)
   set_tests_properties(pi2kcca_demo.every_algorithm PROPERTIES
@@ -39,6 +42,11 @@ if(TARGET pi2kcca_demo)
            --algorithm pi2_cma --iterations 3)
   set_tests_properties(pi2kcca_demo.task_space PROPERTIES
     PASS_REGULAR_EXPRESSION "scara-two-via-task.*via point 2 at 3.6 s: Cartesian error.*success \\(via <= 1 mm, end <= 5 mm\\): never met; not met at the end")
+  # An output folder that cannot be made: refused before the run, one line, exit status 2.
+  add_test(NAME pi2kcca_demo.unwritable_output COMMAND pi2kcca_demo --output
+           "${CMAKE_CURRENT_SOURCE_DIR}/CMakeLists.txt/run")
+  set_tests_properties(pi2kcca_demo.unwritable_output PROPERTIES
+    PASS_REGULAR_EXPRESSION "^pi2kcca_demo: cannot write to the output folder [^\n]*CMakeLists.txt/run: [^\n]*\n$")
   add_test(NAME pi2kcca_demo.unknown_task COMMAND pi2kcca_demo no-such-task)
   # (A pass expression makes CTest ignore the exit status; the message is the stricter check.)
   set_tests_properties(pi2kcca_demo.unknown_task PROPERTIES

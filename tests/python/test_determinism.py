@@ -3,10 +3,11 @@
 - across runs: the same plan in this process twice, and in another process with another
   PYTHONHASHSEED (so that nothing depends on hash order or on what a process did before);
 - across worker counts: 1 and 2 local worker processes, for `reproduce` and for a sweep;
-- across entry points: the standalone C++ demo binary (`pi2kcca_demo --output`, the C++ core
-  alone) and the Python API and command line give the same learning curve, optimiser history,
-  learned weights and Cartesian errors, compared as exact floats (both write JSON with
-  round-trip precision).
+- across entry points: the standalone C++ demo binary (`pi2kcca_demo --output DIR`, the C++
+  core alone) writes the run folder of `pi2kcca run`: its run.json is a valid run record equal
+  to the Python API's key by key (but the command line), every float to the last bit, and its
+  dmp.json, trajectory.csv and trajectory.json are the command line's byte for byte;
+  `pi2kcca animate` takes the folder.
 
 The demo binary is $PI2KCCA_DEMO (scripts/test.sh builds build/cpp and sets it); without it,
 the test builds the demo into $PI2KCCA_DEMO_BUILD_DIR (default build/cpp) itself.
@@ -14,9 +15,12 @@ the test builds the demo into $PI2KCCA_DEMO_BUILD_DIR (default build/cpp) itself
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
+import shlex
 import shutil
+import struct
 import subprocess
 import sys
 from pathlib import Path
@@ -27,7 +31,7 @@ from pi2kcca import executors, experiment
 from pi2kcca import sweep as sweeps
 from pi2kcca.plan import RunSpec, make_plan
 from pi2kcca.results import load_results
-from pi2kcca.runs import execute_run
+from pi2kcca.runs import execute_run, read_run_record
 from pi2kcca.task_files import resolve_task
 
 REPO = Path(__file__).resolve().parents[2]
@@ -128,30 +132,57 @@ def demo():
 
 
 def demo_run(demo: Path, tmp_path: Path, task: str, algorithm: str, seed: int,
-             iterations: int) -> dict:
-    path = tmp_path / f"demo-{task}-{algorithm}-{seed}.json"
+             iterations: int, *extra: str) -> tuple[dict, Path]:
+    """The demo's run folder (--output DIR) and its record, read as the package reads a stored
+    run: runs.read_run_record, which is None unless the record passes runs.validate_run."""
+    folder = tmp_path / f"demo-{Path(task).stem}-{algorithm}-{seed}"
     out = subprocess.run([str(demo), task, "--algorithm", algorithm, "--seed", str(seed),
-                          "--iterations", str(iterations), "--output", str(path)],
+                          "--iterations", str(iterations), *extra, "--output", str(folder)],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
-    return json.loads(path.read_text())
+    assert f"wrote run.json, dmp.json, trajectory.csv, trajectory.json to {folder}/" in out.stdout
+    record = read_run_record(folder / "run.json")
+    assert record is not None, "the demo's run.json is not a valid run record"
+    return record, folder
 
 
-COMPARED = ("initial_cost", "final_cost", "learning_curve", "final_weights", "via_errors_mm",
-            "end_error_mm")
+# What the demo's record holds beside execute_run's: the command line, which `pi2kcca run`
+# adds too (with its own program and arguments). Every other key is compared, whole.
+NOT_COMPARED = ("command",)
 
 
 STALE = ("; if the demo binary and the installed pi2kcca module were not built from the same "
          "C++ sources, rebuild both (scripts/test.sh does)")
 
 
+def assert_identical(cpp, python, where: str) -> None:
+    """The same JSON value: the same types (a float is not an int, True is not 1) and floats
+    equal to the last bit (the sign of a zero included)."""
+    assert type(cpp) is type(python), f"{where}: {type(cpp).__name__} against " \
+                                      f"{type(python).__name__}" + STALE
+    if isinstance(cpp, dict):
+        assert set(cpp) == set(python), f"{where}: keys {sorted(set(cpp) ^ set(python))} differ"
+        for key in python:
+            assert_identical(cpp[key], python[key], f"{where}.{key}")
+    elif isinstance(cpp, list):
+        assert len(cpp) == len(python), f"{where}: {len(cpp)} values, not {len(python)}"
+        for i, (a, b) in enumerate(zip(cpp, python)):
+            assert_identical(a, b, f"{where}[{i}]")
+    elif isinstance(cpp, float):
+        assert struct.pack("<d", cpp) == struct.pack("<d", python), \
+            f"{where}: {cpp!r} against {python!r}" + STALE
+    else:
+        assert cpp == python, f"{where}: {cpp!r} against {python!r}" + STALE
+
+
 def assert_same_run(cpp: dict, python: dict) -> None:
-    """Exact equality (floats with ==, i.e. to the last bit) of what both entry points record."""
-    for key in COMPARED:
-        assert cpp[key] == python[key], key + STALE
-    assert set(cpp["history"]) <= set(python["history"])
-    for key, values in cpp["history"].items():
-        assert values == python["history"][key], f"history.{key}" + STALE
+    """The demo's record is the Python one, key by key and bit for bit, but NOT_COMPARED."""
+    assert cpp["format"] == "pi2kcca.run" and cpp["format_version"] == 1
+    assert cpp["command"].startswith("pi2kcca_demo ")
+    assert set(cpp) - set(NOT_COMPARED) == set(python) - set(NOT_COMPARED)
+    for key in python:
+        if key not in NOT_COMPARED:
+            assert_identical(cpp[key], python[key], key)
     # The comparison is not vacuous: a whole curve of distinct, finite values.
     curve = cpp["learning_curve"]
     assert len(curve) == cpp["iterations"] + 1 and len(set(curve)) > 1
@@ -162,22 +193,74 @@ def assert_same_run(cpp: dict, python: dict) -> None:
 def test_the_cpp_demo_and_the_python_api_give_the_same_bits(demo, tmp_path, task):
     for algorithm in ALGORITHMS:
         seed, iterations = 3 + ALGORITHMS.index(algorithm), 15
-        cpp = demo_run(demo, tmp_path, task, algorithm, seed, iterations)
+        cpp, _ = demo_run(demo, tmp_path, task, algorithm, seed, iterations)
         assert cpp["pi2kcca_version"] == pi2kcca.__version__
         spec = RunSpec(resolve_task(task), algorithm, 0, seed, iterations, (), ())
-        python = execute_run(spec)
-        assert cpp["exploration"] == python["options"]["exploration"]
-        assert_same_run(cpp, python)
+        assert_same_run(cpp, execute_run(spec))
 
 
-def test_the_cpp_demo_and_the_command_line_give_the_same_bits(demo, tmp_path):
-    cpp = demo_run(demo, tmp_path, "scara-two-via", "pi2_cma_kcca", 7, 25)
+def test_the_demo_records_its_exploration_and_a_task_file_as_python_does(demo, tmp_path):
+    # A task file with Windows line ends, named apart from the preset: task_sha256 is of the
+    # text as Python reads it (universal newlines), not of the file's bytes.
+    text = pi2kcca.preset_toml("scara-one-via").replace('name = "scara-one-via"',
+                                                        'name = "crlf-copy"')
+    assert 'name = "crlf-copy"' in text
+    path = tmp_path / "crlf-copy.toml"
+    path.write_bytes(text.replace("\n", "\r\n").encode())
+    cpp, _ = demo_run(demo, tmp_path, str(path), "pi2_cma_kcca", 11, 8, "--exploration", "250")
+    source = resolve_task(str(path))
+    assert cpp["task"] == "crlf-copy"
+    assert cpp["task_sha256"] == source.sha256 != hashlib.sha256(path.read_bytes()).hexdigest()
+    assert cpp["option_overrides"] == {"exploration": 250.0}
+    spec = RunSpec(source, "pi2_cma_kcca", 0, 11, 8, (("exploration", 250.0),), ())
+    assert_same_run(cpp, execute_run(spec))
+
+
+def test_the_cpp_demo_writes_the_run_folder_of_the_command_line(demo, tmp_path):
+    cpp, folder = demo_run(demo, tmp_path, "scara-two-via", "pi2_cma_kcca", 7, 25)
     out = subprocess.run([sys.executable, "-m", "pi2kcca", "run", "scara-two-via", "--algorithm",
                           "pi2_cma_kcca", "--seed", "7", "--iterations", "25", "--no-figures",
                           "--output", str(tmp_path / "run"), "--quiet"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
-    assert_same_run(cpp, json.loads((tmp_path / "run" / "run.json").read_text()))
-    # The demo's JSON writes every number with 17 significant digits: it reads back exactly.
-    text = (tmp_path / "demo-scara-two-via-pi2_cma_kcca-7.json").read_text()
+    python = read_run_record(tmp_path / "run" / "run.json")
+    assert_same_run(cpp, python)
+    # The policy files are export_policy's, byte for byte (the same DMP writer; Python's repr
+    # of every float).
+    for name in ("dmp.json", "trajectory.csv", "trajectory.json"):
+        assert (folder / name).read_bytes() == (tmp_path / "run" / name).read_bytes(), name
+    # The record writes every number with 17 significant digits: it reads back exactly.
+    text = (folder / "run.json").read_text()
     assert all(format(c, ".17g") in text for c in cpp["learning_curve"])
+    assert cpp["command"] == (f"pi2kcca_demo scara-two-via --algorithm pi2_cma_kcca --seed 7 "
+                              f"--iterations 25 --output {shlex.quote(str(folder))}")
+    # `pi2kcca animate` takes the demo's folder (and finds the preset by its task_sha256).
+    out = subprocess.run([sys.executable, "-m", "pi2kcca", "animate", str(folder), "--fps", "2"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert (folder / "animation.gif").stat().st_size > 0
+    assert "frames at 2 fps" in out.stdout
+
+
+def test_a_json_output_is_the_run_record_alone(demo, tmp_path):
+    # The demo's first --output form: a file name ending in .json gets the record only.
+    path = tmp_path / "out" / "run.json"
+    path.parent.mkdir()
+    out = subprocess.run([str(demo), "sawyer-one-via", "--algorithm", "pi2", "--iterations", "4",
+                          "--output", str(path)], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert sorted(p.name for p in path.parent.iterdir()) == ["run.json"]
+    cpp = read_run_record(path)
+    assert cpp is not None
+    spec = RunSpec(resolve_task("sawyer-one-via"), "pi2", 0, 0, 4, (), ())
+    assert_same_run(cpp, execute_run(spec))
+
+
+def test_an_output_folder_that_cannot_be_written_fails_before_the_run(demo, tmp_path):
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    out = subprocess.run([str(demo), "--iterations", "1000000", "--output",
+                          str(blocker / "run")], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert out.stderr.startswith(f"pi2kcca_demo: cannot write to the output folder {blocker}/run")
+    assert "iteration" not in out.stdout
