@@ -28,7 +28,8 @@ option(PI2KCCA_BUILD_PYTHON "Build the pybind11 module" OFF)
 if(DEFINED SKBUILD)
   set(PI2KCCA_BUILD_PYTHON ON)
   set(PI2KCCA_BUILD_TESTS OFF)
-  set(PI2KCCA_BUILD_APPS OFF)
+  # The demo comes with the package (.venv/bin/pi2kcca_demo), from the same build of the core.
+  set(PI2KCCA_BUILD_APPS ON)
   set(PI2KCCA_BUILD_BENCHMARKS OFF)
 endif()
 

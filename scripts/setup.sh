@@ -30,5 +30,21 @@ if [ ! -x .venv/bin/python ]; then
   "$PYTHON" -m venv .venv
 fi
 .venv/bin/python -m pip install -q --upgrade pip
-echo "setup: building and installing pi2kcca into .venv"
-.venv/bin/python -m pip install -q ".[test,ray]"
+# One build of the C++ core, for the Python module and the demo binary (.venv/bin/
+# pi2kcca_demo); ninja's progress lines are shown, everything else goes to the log, whose end
+# is printed if the build fails.
+echo "setup: building the C++ core, the Python module and pi2kcca_demo, and installing them"
+echo "setup: with the Python dependencies into .venv (3-6 minutes on 2 cores from scratch)"
+log=$(mktemp -t pi2kcca-setup.XXXXXX)
+set +e
+.venv/bin/python -m pip install -v ".[test,ray]" 2>&1 | tee "$log" |
+  grep --line-buffered -E '^ *\[[0-9]+/[0-9]+\] ' | sed -u 's/^ */setup:   /'
+status=${PIPESTATUS[0]}
+set -e
+if [ "$status" -ne 0 ]; then
+  tail -n 80 "$log" >&2
+  echo "setup: the build failed (the whole log: $log)" >&2
+  exit "$status"
+fi
+rm -f "$log"
+echo "setup: done"

@@ -28,7 +28,7 @@ except ImportError:  # Python < 3.11
 def test_the_pages_have_python_blocks():
     # The extraction finds what is there (a changed fence would otherwise test nothing).
     counts = {p.name: len(python_blocks(p)) for p in PAGES}
-    assert counts["README.md"] == 3 and counts["tasks.md"] == 1, counts
+    assert counts["README.md"] == 2 and counts["tasks.md"] == 1, counts
     assert sum(counts.values()) == 9, counts
 
 
