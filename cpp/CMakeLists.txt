@@ -27,6 +27,7 @@ add_library(pi2kcca_core STATIC
   src/tasks/task.cpp
   src/tasks/task_config.cpp
   src/tasks/task_report.cpp
+  src/tasks/warm_start.cpp
 )
 add_library(pi2kcca::core ALIAS pi2kcca_core)
 set_target_properties(pi2kcca_core PROPERTIES POSITION_INDEPENDENT_CODE ON)

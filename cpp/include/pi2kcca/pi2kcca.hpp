@@ -24,4 +24,5 @@
 #include "pi2kcca/tasks/success.hpp"
 #include "pi2kcca/tasks/task.hpp"
 #include "pi2kcca/tasks/task_config.hpp"
+#include "pi2kcca/tasks/warm_start.hpp"
 #include "pi2kcca/version.hpp"
