@@ -19,5 +19,8 @@ command -v taskset >/dev/null && pin=(taskset -c 0)
 .venv/bin/python benchmarks/bench_simulation.py
 # Issue 15: reading a demonstration from ROS 1 and ROS 2 bags against the same CSV.
 .venv/bin/python benchmarks/bench_bags.py
+# Issue 25: the warm starts from the model on every preset (goal: the Sawyer task-space preset
+# solved in <= 1 s on one core).
+"${pin[@]}" .venv/bin/python benchmarks/bench_warm_start.py
 # Not here, because it takes about an hour: the 1,000-iteration protocol of issue 14
 # (docs/algorithms.md, "Long runs"):  .venv/bin/python benchmarks/bench_long_runs.py --seeds 20

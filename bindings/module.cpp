@@ -16,6 +16,7 @@ void bind_cost(py::module_& m);
 void bind_pi2(py::module_& m);
 void bind_cma(py::module_& m);
 void bind_tasks(py::module_& m);
+void bind_warm_start(py::module_& m);
 }  // namespace pi2kcca::bindings
 
 namespace {
@@ -72,4 +73,5 @@ PYBIND11_MODULE(_core, m) {
   pi2kcca::bindings::bind_pi2(m);
   pi2kcca::bindings::bind_cma(m);
   pi2kcca::bindings::bind_tasks(m);
+  pi2kcca::bindings::bind_warm_start(m);
 }

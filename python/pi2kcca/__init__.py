@@ -46,6 +46,10 @@ from pi2kcca._core import (
     load_task,
     preset_toml,
     task_names,
+    CostResiduals,
+    WarmStartResult,
+    kinematic_warm_start,
+    model_warm_start,
 )
 
 # The MuJoCo simulation (docs/simulation.md): importing it does not import MuJoCo, which is the
@@ -97,6 +101,10 @@ __all__ = [
     "load_task",
     "preset_toml",
     "task_names",
+    "CostResiduals",
+    "WarmStartResult",
+    "kinematic_warm_start",
+    "model_warm_start",
     "SimulationReport",
     "Simulator",
     "simulate",
