@@ -621,6 +621,23 @@ def task_api_cases(corpus: Corpus) -> None:
             0, np.full((3, 10), NAN)), ("weights",)),
         ("SuccessTracker.observe(iteration going back)", lambda: _going_back(
             pi2kcca.SuccessTracker(task(), 10), task().dmp.weights), ("1",)),
+        ("model_warm_start(task=None)", lambda: pi2kcca.model_warm_start(None), ("task",)),
+        ("model_warm_start(max_iterations=0)", lambda: pi2kcca.model_warm_start(
+            task(), max_iterations=0), ("max_iterations",)),
+        ("model_warm_start(max_iterations=100001)", lambda: pi2kcca.model_warm_start(
+            task(), max_iterations=100001), ("max_iterations",)),
+        ("model_warm_start(function_tolerance=nan)", lambda: pi2kcca.model_warm_start(
+            task(), function_tolerance=NAN), ("function_tolerance",)),
+        ("model_warm_start(parameter_tolerance=-1)", lambda: pi2kcca.model_warm_start(
+            task(), parameter_tolerance=-1.0), ("parameter_tolerance",)),
+        ("model_warm_start(gradient_tolerance=inf)", lambda: pi2kcca.model_warm_start(
+            task(), gradient_tolerance=INF), ("gradient_tolerance",)),
+        ("kinematic_warm_start(task=None)", lambda: pi2kcca.kinematic_warm_start(None),
+         ("task",)),
+        ("CostResiduals.residuals(weights of 2 joints)", lambda: pi2kcca.CostResiduals(
+            task()).residuals(np.zeros((2, 10))), ("weights", "shape")),
+        ("CostResiduals.jacobian(nan weights)", lambda: pi2kcca.CostResiduals(
+            task()).jacobian(np.full((3, 10), NAN)), ("weights",)),
     ]:
         corpus.api(cls, name, lambda folder, c=call: c(), f"Task.{name}", words)
 
@@ -676,6 +693,8 @@ def task_api_cases(corpus: Corpus) -> None:
             0, task().dmp.weights)),
         ("a task pickled", lambda f: __import__("pickle").loads(
             __import__("pickle").dumps(task()))),
+        ("a model warm start", lambda f: pi2kcca.model_warm_start(task())),
+        ("a kinematic warm start", lambda f: pi2kcca.kinematic_warm_start(task())),
     ]:
         corpus.control(cls, f"control-{name}", call, name)
 
