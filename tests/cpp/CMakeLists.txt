@@ -12,6 +12,7 @@ add_executable(pi2kcca_tests
   test_outer_loop.cpp
   test_kinematics_threads.cpp
   test_credit.cpp
+  test_warm_start.cpp
   # The demo's JSON text, which must be the Python package's (cpp/apps/json_text.hpp).
   test_json_text.cpp
   ${PROJECT_SOURCE_DIR}/cpp/apps/json_text.cpp
