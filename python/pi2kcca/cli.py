@@ -533,7 +533,7 @@ def _reproduce(args: argparse.Namespace, argv: list[str]) -> int:
                      algorithms=_list(args.algorithms, "--algorithms"),
                      repeats=args.repeats, iterations=args.iterations, seed=args.seed,
                      options=options, figure_iterations=_figure_iterations(args.figure_iteration),
-                     baselines=baselines)
+                     baselines=baselines, start=args.warm_start)
     output = Path(args.output)
     check_output_dir(output)
     # Held over the whole command, the report included: one writer per folder.
@@ -796,10 +796,13 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
               f"differs from it in {', '.join(differences)}: it is a task of its own, not the "
               "paper's; give it a name of its own to say so", file=sys.stderr)
     spec = RunSpec(source, args.algorithm, 0, args.seed, iterations,
-                   tuple(sorted(options.items())), ())
+                   tuple(sorted(options.items())), (), args.warm_start)
     label = optimizer_info(args.algorithm).label
     exploration = options.get("exploration", task.exploration)
     where = ", each roll-out simulated in MuJoCo" if simulated else ""
+    start = spec.resolved_start()
+    if start != "demonstration":
+        where += f", from the {start} warm start"
     out.text(f"pi2kcca run: {source.name} ({task.description}) with {label}, {iterations} "
              f"iterations, seed {args.seed}, lambda_init {exploration:g}{where}")
     out.event("start", task=source.name, algorithm=args.algorithm, iterations=iterations,
@@ -1132,6 +1135,11 @@ def build_parser() -> argparse.ArgumentParser:
                            "other tasks)")
     _add_executor_options(reproduce)
     _add_output_mode(reproduce)
+    reproduce.add_argument("--warm-start", choices=["demonstration", "model", "kinematic"],
+                        default=None, help="where learning starts: the demonstration's DMP, the "
+                        "task's cost minimised on the planning model, or the kinematic path "
+                        "through the via points (default: the task file's [learning] "
+                        "warm_start, the demonstration for the paper's presets; docs/tasks.md)")
     reproduce.set_defaults(handler=_reproduce,
                            option_names=_add_optimizer_options(reproduce))
 
@@ -1187,6 +1195,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_output_mode(run)
     run.add_argument("--animate", action="store_true", help="also draw the arm following the "
                      "learned movement, animation.gif (MP4 and options: pi2kcca animate)")
+    run.add_argument("--warm-start", choices=["demonstration", "model", "kinematic"],
+                        default=None, help="where learning starts: the demonstration's DMP, the "
+                        "task's cost minimised on the planning model, or the kinematic path "
+                        "through the via points (default: the task file's [learning] "
+                        "warm_start, the demonstration for the paper's presets; docs/tasks.md)")
     run.set_defaults(handler=_run, option_names=_add_optimizer_options(run))
 
     animate = commands.add_parser(

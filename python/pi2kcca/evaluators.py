@@ -8,6 +8,11 @@
 - ``ExternalEvaluator``: a user's function from weight matrices to costs: a robot, another
   simulator, a cost the library does not have. The optimiser asks for K weight matrices and is
   told their costs (ask/tell).
+- ``RobotEvaluator``: the task's actual robot (its file's ``[robot.actual]``: the planning
+  model with calibration errors, drawn from the run's seed; docs/tasks.md, "A robot beside the
+  model"): the task's cost and success measured on what that robot's tool did. Its cost is a
+  C++ Cost, so the four algorithms keep their fast path; it is the default evaluator of a task
+  that has an actual robot (the gap presets).
 
 An evaluator gives the costs of a batch of weight matrices (B, D, M), the C++ Cost that the
 optimiser may use itself (``cost``, None where the evaluator measures), a success tracker (the
@@ -136,6 +141,75 @@ class ExternalEvaluator:
 
     def report(self, weights: np.ndarray):
         return self.task.evaluate(self.task.dmp.rollout(self.task.grid, weights)), None
+
+
+class TipErrorTracker:
+    """pi2kcca.SuccessTracker's bookkeeping over another measurement of the tool's errors:
+    ``tip_errors(weights)`` gives a TipErrors (via_mm, end_mm, within_tolerances) of the mean
+    weights (D, M) after each update."""
+
+    def __init__(self, tip_errors: Callable[[np.ndarray], Any], n_rollouts: int):
+        self._measure = tip_errors
+        self._k = n_rollouts
+        self.first_iteration: int | None = None
+        self.at_end = False
+        self.max_via_error_curve_mm: list[float] = []
+        self.end_error_curve_mm: list[float] = []
+        self.last_errors = None
+
+    @property
+    def rollouts_to_success(self) -> int | None:
+        return None if self.first_iteration is None else self.first_iteration * self._k
+
+    def observe(self, iteration: int, weights: np.ndarray):
+        errors = self._measure(np.asarray(weights, dtype=float))
+        via = list(errors.via_mm)
+        self.max_via_error_curve_mm.append(max(via) if via else 0.0)
+        self.end_error_curve_mm.append(float(errors.end_mm))
+        self.at_end = bool(errors.within_tolerances)
+        if self.at_end and self.first_iteration is None:
+            self.first_iteration = iteration
+        self.last_errors = errors
+        return errors
+
+
+class RobotEvaluator:
+    """The task's actual robot (``task.actual_robot(seed)``) executes the roll-outs: the task's
+    cost with that robot's forward kinematics (the true tool positions), and success measured
+    on them. The learner sees only the costs; ``measure(weights)`` gives the tool's positions at
+    the via times and the end, as a tracker on a real arm would."""
+
+    name = "robot"
+
+    def __init__(self, task, seed: int):
+        self.task = task
+        self.robot = task.actual_robot(seed)
+        self.cost = self.robot.cost
+        self._model = ModelEvaluator(task)
+        self._model.cost = self.cost
+
+    def costs(self, weights: np.ndarray) -> np.ndarray:
+        return self._model.costs(weights)
+
+    def measure(self, weights: np.ndarray):
+        return self.robot.measure(np.asarray(weights, dtype=float))
+
+    def success_tracker(self, n_rollouts: int):
+        return TipErrorTracker(self.robot.tip_errors, n_rollouts)
+
+    def report(self, weights: np.ndarray):
+        report = self.robot.evaluate(self.task.dmp.rollout(self.task.grid, weights))
+        planned = self.task.tip_errors(np.asarray(weights, dtype=float))
+        return report, {"model_via_errors_mm": [float(e) for e in planned.via_mm],
+                        "model_end_error_mm": float(planned.end_mm)}
+
+
+def default_evaluator(task, seed: int) -> Evaluator:
+    """What measures a run's roll-outs by default: the task's actual robot where its file
+    describes one (drawn from the run's seed), else the task's cost on its model."""
+    if getattr(task, "has_actual_robot", False):
+        return RobotEvaluator(task, seed)
+    return ModelEvaluator(task)
 
 
 def make_evaluator(name: str, task, **settings) -> Evaluator:

@@ -35,6 +35,7 @@ from pi2kcca.optimizers import (  # noqa: F401  (re-exported: the names plans us
     rollouts_per_iteration,
 )
 from pi2kcca.paper import ALGORITHMS, PAPER_FIGURE_ITERATION
+from pi2kcca.starts import STARTS, resolve_start
 from pi2kcca.task_files import TaskSource, default_tasks, resolve_task, task_of
 
 # The most iterations (and repeats, seeds) a run or experiment takes: what task files allow.
@@ -86,6 +87,12 @@ class RunSpec:
     iterations: int
     options: tuple[tuple[str, Any], ...]  # optimiser options beyond the defaults, sorted
     snapshot_iterations: tuple[int, ...]
+    # Where the run starts (pi2kcca.starts.STARTS); None: where the task's file says (the
+    # demonstration unless its [learning] warm_start names another).
+    start: str | None = None
+    # The draw of the task's actual robot (pi2kcca.evaluators.RobotEvaluator) for a task that
+    # has one; None: the run's seed. A plan gives every algorithm the same robot per repeat.
+    robot_seed: int | None = None
 
     @property
     def key(self) -> str:
@@ -94,14 +101,28 @@ class RunSpec:
     def file(self, runs_dir: Path) -> Path:
         return runs_dir / _safe(self.task.name) / self.algorithm / f"repeat-{self.repeat:03d}.json"
 
+    def resolved_start(self) -> str:
+        """Where the run starts: ``start``, else the task's own (pi2kcca.starts)."""
+        return resolve_start(task_of(self.task), self.start)
+
     def settings(self) -> dict[str, Any]:
-        """What a stored run must match to be reused by resume."""
-        return to_jsonable({
+        """What a stored run must match to be reused by resume; "start" only for a run that
+        does not start at the demonstration (so that such runs' settings are as before)."""
+        out = {
             "task": self.task.name, "task_sha256": self.task.sha256,
             "algorithm": self.algorithm, "repeat": self.repeat, "seed": self.seed,
             "iterations": self.iterations, "option_overrides": dict(self.options),
             "snapshot_iterations": list(self.snapshot_iterations),
-        })
+        }
+        start = self.resolved_start()
+        if start != "demonstration":
+            out["start"] = start
+        if getattr(task_of(self.task), "has_actual_robot", False):
+            out["robot_seed"] = self.resolved_robot_seed()
+        return to_jsonable(out)
+
+    def resolved_robot_seed(self) -> int:
+        return self.seed if self.robot_seed is None else self.robot_seed
 
 
 # What recorded_options found, per (task, algorithm, options): resume asks once per distinct run
@@ -142,6 +163,8 @@ class ExperimentPlan:
     # pycma's optimisers run beside the four algorithms (reproduce --baselines): the same
     # tasks, repeats, iterations, K and seed derivation, with only BASELINE_OPTIONS of options.
     baselines: list[str] = dataclasses.field(default_factory=list)
+    # Where every run starts (pi2kcca.starts.STARTS); None: where each task's file says.
+    start: str | None = None
 
     def baseline_options(self) -> dict[str, Any]:
         """The options of the plan a baseline run takes (exploration, n_rollouts)."""
@@ -156,9 +179,13 @@ class ExperimentPlan:
             for algorithm in self.algorithms + self.baselines:
                 given = baseline_options if algorithm in BASELINES else options
                 for repeat in range(self.repeats[task.name]):
+                    # Every algorithm meets the same robot in a repeat (the robot's draw
+                    # is the repeat's, not the algorithm's).
                     out.append(RunSpec(task, algorithm, repeat,
                                        derive_seed(self.seed, task.name, algorithm, repeat),
-                                       self.iterations[task.name], given, snapshots))
+                                       self.iterations[task.name], given, snapshots,
+                                       self.start,
+                                       derive_seed(self.seed, task.name, "robot", repeat)))
         return out
 
     def describe(self) -> dict[str, Any]:
@@ -169,6 +196,8 @@ class ExperimentPlan:
         }
         if self.baselines:  # only then: a plan without baselines is described as before
             out["baselines"] = self.baselines
+        if self.start is not None:  # likewise
+            out["start"] = self.start
         return to_jsonable(out)
 
 
@@ -176,7 +205,8 @@ def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | No
               repeats: int | None = None, iterations: int | None = None, seed: int = 0,
               options: dict[str, Any] | None = None,
               figure_iterations: dict[str, int] | int | None = None,
-              baselines: Sequence[str] | None = None) -> ExperimentPlan:
+              baselines: Sequence[str] | None = None,
+              start: str | None = None) -> ExperimentPlan:
     """The plan of an experiment. Defaults: every preset, the four algorithms, each task's own
     repeats and iterations (the paper's 20 and 80), the paper's figure iterations, no
     baselines (``baselines``: some of BASELINES, run with the plan's exploration and
@@ -239,4 +269,6 @@ def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | No
             check_options(task, a, options)
         for b in baselines:
             baseline_settings(b, baseline_options(options), task)
-    return ExperimentPlan(sources, algorithms, reps, its, seed, options, figs, baselines)
+    if start is not None and start not in STARTS:
+        raise ExperimentError(f"the start must be one of {', '.join(STARTS)}, got {start!r}")
+    return ExperimentPlan(sources, algorithms, reps, its, seed, options, figs, baselines, start)

@@ -7,8 +7,8 @@ On disk a record is the JSON object of ``RunRecord.to_json`` (format ``RUN_FORMA
 ``RUN_FORMAT_VERSION``); ``RunRecord.from_json`` checks it and reads it back, and reads the
 records of the previous release as well (``READABLE_FORMATS``: "pi2kcca.run" and
 "pi2kcca.baseline_run", version 1), so that their folders still resume, report and animate.
-Version 2 added ``evaluator`` (what measured the costs: "model", "mujoco" or "external"; a
-version 1 record was measured on the model) and ``wall_time_s``, and gave the baselines' runs
+Version 2 added ``evaluator`` (what measured the costs: "model", "robot" (a task's actual
+robot), "mujoco" or "external"; a version 1 record was measured on the model), ``start`` and ``wall_time_s``, and gave the baselines' runs
 the same format as the four algorithms'.
 
 The definitions of the fields are in ``pi2kcca.results.DEFINITIONS`` and docs/experiments.md.
@@ -28,7 +28,7 @@ RUN_FORMAT_VERSION = 2
 # (format, version) pairs that from_json reads: this release's and the previous release's.
 READABLE_FORMATS = {(RUN_FORMAT, 1), ("pi2kcca.baseline_run", 1), (RUN_FORMAT, 2)}
 # What measured a run's costs (RunRecord.evaluator; pi2kcca.evaluators).
-EVALUATORS = ("model", "mujoco", "external")
+EVALUATORS = ("model", "robot", "mujoco", "external")
 
 
 def _need(obj: Any, key: str, kind: Any, where: str) -> Any:
@@ -115,6 +115,11 @@ class RunRecord:
     snapshots: dict[str, Any]
     pi2kcca_version: str
     evaluator: str = "model"
+    # Where the run started when not at the demonstration's DMP: "model" or "kinematic", a warm
+    # start (pi2kcca.starts); None for the demonstration, as in the paper.
+    start: str | None = None
+    # The draw of the task's actual robot that executed the roll-outs (evaluator "robot").
+    robot_seed: int | None = None
     # Set when the run ended early: Ctrl-C after that many updates, or --until-success.
     interrupted_after_iteration: int | None = None
     stopped_at_success: int | None = None
@@ -135,9 +140,13 @@ class RunRecord:
 
     def settings(self) -> dict[str, Any]:
         """The fields resume compares with a RunSpec's settings()."""
-        return {k: getattr(self, k) for k in ("task", "task_sha256", "algorithm", "repeat",
-                                              "seed", "iterations", "option_overrides",
-                                              "snapshot_iterations")}
+        out = {k: getattr(self, k) for k in ("task", "task_sha256", "algorithm", "repeat",
+                                             "seed", "iterations", "option_overrides",
+                                             "snapshot_iterations")}
+        for key in ("start", "robot_seed"):
+            if getattr(self, key) is not None:
+                out[key] = getattr(self, key)
+        return out
 
     def to_json(self) -> dict[str, Any]:
         """The record as a JSON object (format RUN_FORMAT, version RUN_FORMAT_VERSION); the keys
@@ -199,6 +208,9 @@ class RunRecord:
             if required.get(key) is None:
                 required[key] = default
         fields["evaluator"] = evaluator
+        if fields.get("start") not in (None, "model", "kinematic"):
+            raise ValueError(f"{where}.start: expected 'model', 'kinematic' or none, got "
+                             f"{fields['start']!r:.60}")
         return cls(**required, **fields)
 
 

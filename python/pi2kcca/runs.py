@@ -25,11 +25,12 @@ import numpy as np
 
 import pi2kcca
 from pi2kcca.errors import ExperimentError
-from pi2kcca.evaluators import Evaluator, ModelEvaluator, totals
+from pi2kcca.evaluators import Evaluator, default_evaluator, totals
 from pi2kcca.files import to_jsonable
 from pi2kcca.optimizers import make_optimizer
 from pi2kcca.plan import RunSpec, recorded_options
 from pi2kcca.records import RunRecord, Success, read_run_record
+from pi2kcca.starts import start_weights
 from pi2kcca.task_files import TaskSource, task_of
 
 
@@ -65,10 +66,16 @@ def run(spec: RunSpec, evaluator: Evaluator | None = None, *,
     noise-free mean meets the task's tolerances, with ``stopped_at_success`` = p (`run
     --until-success`); a run that never meets them does all P updates, and a demonstration that
     meets them already gets one update. ``task``: the built task of spec.task (default: built
-    from it); ``initial_weights`` (D, M): where the search starts (default: the task's DMP).
+    from it); ``initial_weights`` (D, M): where the search starts (default: spec.start, else the
+    task's own start: the demonstration's DMP unless its file asks for a warm start).
     """
     task = task_of(spec.task) if task is None else task
-    evaluator = ModelEvaluator(task) if evaluator is None else evaluator
+    evaluator = (default_evaluator(task, spec.resolved_robot_seed()) if evaluator is None
+                 else evaluator)
+    if initial_weights is None:
+        start, initial_weights = start_weights(task, spec.start)
+    else:
+        start = "given"
     optimizer = make_optimizer(spec.algorithm, task, spec.seed, dict(spec.options),
                                cost=evaluator.cost, initial_weights=initial_weights)
     mean = optimizer.mean
@@ -106,8 +113,11 @@ def run(spec: RunSpec, evaluator: Evaluator | None = None, *,
         on_iteration(len(curve) - 1, final_cost, {})
     report, measured = evaluator.report(mean)
     j0 = curve[0]
+    settings = spec.settings()
+    settings.pop("start", None)  # the record's own fields, below
+    settings.pop("robot_seed", None)
     return RunRecord(
-        **spec.settings(),
+        **settings,
         options=optimizer.options(),
         initial_cost=j0, final_cost=final_cost,
         decline_rate=(j0 - final_cost) / j0 if j0 > 0 else None,
@@ -124,6 +134,8 @@ def run(spec: RunSpec, evaluator: Evaluator | None = None, *,
         snapshots=to_jsonable(snapshots),
         pi2kcca_version=pi2kcca.__version__,
         evaluator=evaluator.name,
+        start=None if start in ("demonstration", "given") else start,
+        robot_seed=int(evaluator.robot.seed) if evaluator.name == "robot" else None,
         interrupted_after_iteration=stopped, stopped_at_success=succeeded,
         measured=to_jsonable(measured) if measured is not None else None)
 
@@ -133,15 +145,18 @@ execute_run = run
 
 
 def learn(task, algorithm: str = "pi2_cma_kcca", iterations: int | None = None, seed: int = 0,
-          evaluator: Evaluator | None = None, **options: Any) -> RunRecord:
+          evaluator: Evaluator | None = None, start: str | None = None,
+          **options: Any) -> RunRecord:
     """run() on a built task (pi2kcca.load_task(...)), for scripts: ``algorithm`` (one of
     pi2kcca.optimizers.optimizer_names()), the task's iterations unless given, the optimiser's
-    options by name, the roll-outs measured by ``evaluator`` (default: the task's cost)."""
+    options by name, the roll-outs measured by ``evaluator`` (default: the task's robot),
+    from ``start`` (pi2kcca.starts.STARTS; default: the task's own)."""
     iterations = task.iterations if iterations is None else iterations
     if not isinstance(iterations, int) or isinstance(iterations, bool) or iterations < 1:
         raise ValueError(f"iterations must be a whole number >= 1, got {iterations!r}")
     source = TaskSource(task.name, task.toml, ".", task.name)
-    spec = RunSpec(source, algorithm, 0, seed, iterations, tuple(sorted(options.items())), ())
+    spec = RunSpec(source, algorithm, 0, seed, iterations, tuple(sorted(options.items())), (),
+                   start)
     return run(spec, evaluator, task=task)
 
 
@@ -261,7 +276,8 @@ def load_stored_run(spec: RunSpec, runs_dir: Path) -> RunRecord | None:
     # from another version, or made when a default was different, is not this run.
     expected["pi2kcca_version"] = pi2kcca.__version__
     expected["options"] = recorded_options(spec)
-    for key, value in expected.items():
+    for key in [*expected, *(k for k in stored if k not in expected)]:
+        value = expected.get(key)
         if stored.get(key) != value:
             old = stored.get(key)
             shown = (f"{key} {old!r}, not {value!r}"

@@ -66,8 +66,10 @@ def test_the_record_is_consistent_with_itself(record):
     (lambda d: d.update(final_cost=1.0), "final_cost is not the last learning_curve value"),
     (lambda d: d["history"].update(best_cost=[1.0]), r"run.history.best_cost: expected one value "
                                                      r"per update \(4\)"),
-    (lambda d: d.update(evaluator="robot"), "run.evaluator: expected one of model, mujoco, "
-                                            "external, got 'robot'"),
+    (lambda d: d.update(evaluator="gazebo"), "run.evaluator: expected one of model, robot, "
+                                             "mujoco, external, got 'gazebo'"),
+    (lambda d: d.update(start="ik"), "run.start: expected 'model', 'kinematic' or none, got "
+                                     "'ik'"),
     (lambda d: d.update(format_version=3), "format 'pi2kcca.run' version 3 is not a run record"),
     (lambda d: d.update(format="pi2kcca.results"), "format 'pi2kcca.results' version 2"),
     (lambda d: d["success"].pop("at_end"), r"run.success: missing 'at_end'"),
