@@ -18,10 +18,12 @@ add_library(pi2kcca_core STATIC
   src/pi2/optimizer.cpp
   src/pi2/pi2_update.cpp
   src/robots/builtin_robots.cpp
+  src/robots/calibration.cpp
   src/robots/kinematic_chain.cpp
   src/robots/kinematics_solver.cpp
   src/robots/robot_model.cpp
   src/robots/urdf_to_kdl.cpp
+  src/tasks/actual_robot.cpp
   src/tasks/presets.cpp
   src/tasks/success.cpp
   src/tasks/task.cpp
@@ -60,7 +62,7 @@ pi2kcca_embed_text_files(
   STRUCT BuiltinPreset ARRAY kBuiltinPresets EXTENSION .toml
   DIR "${PROJECT_SOURCE_DIR}/python/pi2kcca/data/tasks"
   NAMES scara-one-via scara-two-via sawyer-one-via scara-one-via-task scara-two-via-task
-        sawyer-one-via-task)
+        sawyer-one-via-task scara-two-via-gap sawyer-one-via-gap)
 
 if(PI2KCCA_BUILD_APPS)
   add_executable(pi2kcca_demo apps/pi2kcca_demo.cpp)

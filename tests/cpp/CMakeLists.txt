@@ -11,6 +11,7 @@ add_executable(pi2kcca_tests
   test_outer_loop.cpp
   test_kinematics_threads.cpp
   test_credit.cpp
+  test_calibration.cpp
 )
 target_link_libraries(pi2kcca_tests PRIVATE pi2kcca::core GTest::gtest_main Threads::Threads)
 target_compile_definitions(pi2kcca_tests PRIVATE

@@ -99,8 +99,9 @@ class TempDir {
 
 TEST(TaskPresets, NamesAndEmbeddedTextsAreThePackageFiles) {
   EXPECT_EQ(pi2kcca::task_names(),
-            (std::vector<std::string>{"sawyer-one-via", "sawyer-one-via-task", "scara-one-via",
-                                      "scara-one-via-task", "scara-two-via",
+            (std::vector<std::string>{"sawyer-one-via", "sawyer-one-via-gap",
+                                      "sawyer-one-via-task", "scara-one-via",
+                                      "scara-one-via-task", "scara-two-via", "scara-two-via-gap",
                                       "scara-two-via-task"}));
   for (const auto& name : pi2kcca::task_names())
     EXPECT_EQ(pi2kcca::preset_toml(name), read(kPresetDir + "/" + name + ".toml")) << name;
@@ -663,8 +664,9 @@ TEST(TaskErrorsMore, LoadTaskOfNeitherAPresetNorAFile) {
     FAIL() << "no error";
   } catch (const std::invalid_argument& error) {
     EXPECT_NE(std::string(error.what())
-                  .find("neither a preset (sawyer-one-via, sawyer-one-via-task, scara-one-via, "
-                        "scara-one-via-task, scara-two-via, scara-two-via-task) nor a task file"),
+                  .find("neither a preset (sawyer-one-via, sawyer-one-via-gap, "
+                        "sawyer-one-via-task, scara-one-via, scara-one-via-task, scara-two-via, "
+                        "scara-two-via-gap, scara-two-via-task) nor a task file"),
               std::string::npos)
         << error.what();
   }

@@ -89,6 +89,25 @@ KinematicChain::KinematicChain(const RobotModel& robot, const std::string& base_
   velocity_ = to_vector(velocity);
 }
 
+KinematicChain KinematicChain::with_geometry(KDL::Chain geometry) const {
+  require(geometry.getNrOfSegments() == kdl_->getNrOfSegments(), "the new geometry has ",
+          geometry.getNrOfSegments(), " segments, the chain from '", base_link(), "' to '",
+          tip_link(), "' has ", kdl_->getNrOfSegments());
+  for (unsigned int i = 0; i < geometry.getNrOfSegments(); ++i) {
+    const KDL::Segment &ours = kdl_->getSegment(i), &theirs = geometry.getSegment(i);
+    require(ours.getName() == theirs.getName() &&
+                ours.getJoint().getName() == theirs.getJoint().getName() &&
+                ours.getJoint().getType() == theirs.getJoint().getType(),
+            "segment ", i + 1, " of the new geometry ('", theirs.getName(), "', joint '",
+            theirs.getJoint().getName(), "' of KDL type ", theirs.getJoint().getTypeName(),
+            ") is not the chain's ('", ours.getName(), "', joint '", ours.getJoint().getName(),
+            "' of KDL type ", ours.getJoint().getTypeName(), ")");
+  }
+  KinematicChain out(*this);
+  out.kdl_ = std::make_shared<const KDL::Chain>(std::move(geometry));
+  return out;
+}
+
 int KinematicChain::link_index(const std::string& link) const {
   const auto it = std::find(links_.begin(), links_.end(), link);
   if (it == links_.end())

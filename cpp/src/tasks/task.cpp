@@ -93,6 +93,30 @@ Eigen::VectorXd resolve_point(KinematicsSolver& solver, const TaskPoint& point,
   return result.q;
 }
 
+// The sizes of [robot.actual]'s given values, which only the chain knows, named by their keys;
+// then a trial draw, which checks the rest.
+void check_actual_robot(const std::string& source, const KinematicChain& chain,
+                        const CalibrationSpec& spec) {
+  if (spec.joint_offsets) {
+    require(spec.joint_offsets->size() == chain.n_joints(), source,
+            ": [robot.actual] joint_offsets_deg must have ", chain.n_joints(),
+            " entries, one per joint (", join_names(chain.joint_names()), "), got ",
+            spec.joint_offsets->size());
+    for (int j = 0; j < chain.n_joints(); ++j)
+      require(chain.joint_types()[j] != "prismatic" || (*spec.joint_offsets)[j] == 0.0, source,
+              ": [robot.actual] joint_offsets_deg entry ", j + 1, " is for the prismatic joint '",
+              chain.joint_names()[j], "': zero offsets are for revolute joints; give 0 for it");
+  }
+  if (spec.segment_offsets)
+    require(static_cast<int>(spec.segment_offsets->size()) == chain.n_segments(), source,
+            ": [robot.actual] link_offsets_mm must have ", chain.n_segments(),
+            " entries, one per link after the base (",
+            join_names(std::vector<std::string>(chain.link_names().begin() + 1,
+                                                chain.link_names().end())),
+            "), got ", spec.segment_offsets->size());
+  in_context(source, "[robot.actual]", [&] { return spec.draw(chain, 0); });
+}
+
 }  // namespace
 
 Task::Parts Task::build(const TaskConfig& config) {
@@ -196,6 +220,7 @@ Task::Parts Task::build(const TaskConfig& config) {
                                            config.task_weights);
   };
   std::shared_ptr<const Cost> cost = in_context(source, "[cost]", make_cost);
+  if (config.actual_robot) check_actual_robot(source, chain, *config.actual_robot);
   require(config.iterations >= 1 && config.repeats >= 1 && config.exploration > 0.0 &&
               config.exploration <= kMaxExploration,
           source, ": [learning] needs iterations >= 1, repeats >= 1 and exploration in (0, ",
@@ -261,7 +286,10 @@ Task Task::from_file(const std::string& path) {
   return Task(config, text);
 }
 
-TaskReport Task::evaluate(const Trajectory& t) const {
+TaskReport Task::evaluate(const Trajectory& t) const { return evaluate(t, *cost_, chain_); }
+
+TaskReport Task::evaluate(const Trajectory& t, const Cost& cost,
+                          const KinematicChain& chain) const {
   const int steps = grid_.n_steps(), n = n_joints();
   require_shape(t.positions, steps, n, "trajectory positions (N x n)");
   require_shape(t.velocities, steps, n, "trajectory velocities (N x n)");
@@ -273,7 +301,7 @@ TaskReport Task::evaluate(const Trajectory& t) const {
   require_finite(t.forcing, "trajectory forcing");
 
   TaskReport report;
-  report.cost_breakdown = cost_->breakdown(t);
+  report.cost_breakdown = cost.breakdown(t);
   report.cost = report.cost_breakdown.total();
   // Finite input can still overflow the sums of squares (accelerations of 1e200): a report with
   // cost NaN or inf would look like a result.
@@ -284,13 +312,14 @@ TaskReport Task::evaluate(const Trajectory& t) const {
          "; largest |trajectory accelerations| ", t.accelerations.cwiseAbs().maxCoeff(),
          ", |forcing| ", t.forcing.cwiseAbs().maxCoeff(), "): scale the trajectory down");
   }
-  TipErrors errors = tip_errors(t);
+  KinematicsSolver solver(chain);
+  TipErrors errors = tip_errors(solver, t.positions);
   report.via_errors_mm = std::move(errors.via_mm);
   report.via_orientation_errors_deg = std::move(errors.via_orientation_deg);
   report.end_error_mm = errors.end_mm;
   report.within_tolerances = errors.within_tolerances;
-  report.joint_limit_violations = find_limit_violations(chain_, grid_, t.positions);
-  report.velocity_limit_violations = find_velocity_violations(chain_, grid_, t.velocities);
+  report.joint_limit_violations = find_limit_violations(chain, grid_, t.positions);
+  report.velocity_limit_violations = find_velocity_violations(chain, grid_, t.velocities);
   return report;
 }
 

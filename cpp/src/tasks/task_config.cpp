@@ -232,18 +232,111 @@ TaskPoint read_point(const Section& s) {
 const std::vector<std::string> kPointKeys = {"q", "position", "position_cm", "position_mm",
                                              "reference"};
 
-// Roll, pitch and yaw (rad) about the fixed x, y and z axes, as URDF's rpy: R = Rz Ry Rx.
-Eigen::Matrix3d rotation_from_rpy(const Eigen::Vector3d& rpy) {
-  return (Eigen::AngleAxisd(rpy[2], Eigen::Vector3d::UnitZ()) *
-          Eigen::AngleAxisd(rpy[1], Eigen::Vector3d::UnitY()) *
-          Eigen::AngleAxisd(rpy[0], Eigen::Vector3d::UnitX()))
-      .toRotationMatrix();
+constexpr double kRadiansPerDegree = 3.14159265358979323846 / 180.0;
+
+// A spread: one sd for the three axes, or three (x, y, z). `scale` converts to SI units.
+std::optional<Eigen::Vector3d> read_spread(const Section& s, const char* key, double scale) {
+  const toml::node* n = s.node(key);
+  if (!n) return std::nullopt;
+  Eigen::Vector3d sd;
+  if (n->is_number()) {
+    sd.setConstant(*s.optional_number(key));
+  } else {
+    if (!n->is_array())
+      s.fail_at(n, s.key_name(key), " must be a number (the sd of every axis) or an array of 3 "
+                "(x, y, z), got ", type_name(*n));
+    const Eigen::VectorXd values = *s.optional_numbers(key);
+    if (values.size() != 3)
+      s.fail_at(n, s.key_name(key), " must have 3 entries (x, y, z) or be one number, got ",
+                values.size());
+    sd = values;
+  }
+  for (int a = 0; a < 3; ++a)
+    if (sd[a] < 0.0) s.fail_at(n, s.key_name(key), " must be >= 0 (a standard deviation), got ",
+                               sd[a]);
+  return sd * scale;
+}
+
+// An array of 3 numbers (x, y, z), converted by `scale`.
+std::optional<Eigen::Vector3d> read_vector3(const Section& s, const char* key, double scale) {
+  const std::optional<Eigen::VectorXd> values = s.optional_numbers(key);
+  if (!values) return std::nullopt;
+  if (values->size() != 3)
+    s.fail_at(s.node(key), s.key_name(key), " must have 3 entries, got ", values->size());
+  return Eigen::Vector3d(*values * scale);
+}
+
+// [robot.actual]: the robot that executes the roll-outs, as calibration errors of the model.
+// Each kind either given or drawn; sizes are checked when the task is built (Task), which knows
+// the chain.
+CalibrationSpec read_actual_robot(const Section& s) {
+  const std::pair<const char*, const char*> kinds[] = {{"joint_offsets_deg", "joint_offset_sd_deg"},
+                                                       {"link_offsets_mm", "link_offset_sd_mm"},
+                                                       {"base_offset_mm", "base_offset_sd_mm"},
+                                                       {"base_rpy_deg", "base_rotation_sd_deg"}};
+  for (const auto& [given, drawn] : kinds)
+    if (s.has(given) && s.has(drawn))
+      s.fail_at(s.node(drawn), "[robot.actual] gives both ", given, " (given values) and ", drawn,
+                " (values drawn from N(0, sd^2)); give one of them");
+  CalibrationSpec spec;
+  spec.joint_offsets = s.optional_numbers("joint_offsets_deg");
+  if (spec.joint_offsets) *spec.joint_offsets *= kRadiansPerDegree;
+  if (const auto sd = s.optional_number("joint_offset_sd_deg")) {
+    if (*sd < 0.0)
+      s.fail_at(s.node("joint_offset_sd_deg"), "[robot.actual] joint_offset_sd_deg must be >= 0 "
+                "(a standard deviation), got ", *sd);
+    spec.joint_offset_sd = *sd * kRadiansPerDegree;
+  }
+  if (const toml::node* n = s.node("link_offsets_mm")) {
+    const toml::array* rows = n->as_array();
+    const char* what = "[robot.actual] link_offsets_mm must be a list of [x, y, z] offsets in mm, "
+                       "one per link after the base; ";
+    if (!rows) s.fail_at(n, what, "got ", type_name(*n));
+    if (rows->empty()) s.fail_at(n, what, "it is empty");
+    std::vector<Eigen::Vector3d> offsets;
+    for (size_t i = 0; i < rows->size(); ++i) {
+      const toml::array* row = (*rows)[i].as_array();
+      if (!row || row->size() != 3) s.fail_at(n, what, "entry ", i + 1, " is not [x, y, z]");
+      Eigen::Vector3d offset;
+      for (size_t a = 0; a < 3; ++a) {
+        const toml::node& item = (*row)[a];
+        if (!item.is_number() || !std::isfinite(as_double(item)))
+          s.fail_at(n, what, "entry ", i + 1, " has a value that is not a finite number");
+        offset[static_cast<Eigen::Index>(a)] = as_double(item) * 1e-3;
+      }
+      offsets.push_back(offset);
+    }
+    spec.segment_offsets = std::move(offsets);
+  }
+  if (const auto sd = read_spread(s, "link_offset_sd_mm", 1e-3)) spec.segment_offset_sd = *sd;
+  spec.base_translation = read_vector3(s, "base_offset_mm", 1e-3);
+  if (const auto sd = read_spread(s, "base_offset_sd_mm", 1e-3)) spec.base_translation_sd = *sd;
+  spec.base_rpy = read_vector3(s, "base_rpy_deg", kRadiansPerDegree);
+  if (const auto sd = read_spread(s, "base_rotation_sd_deg", kRadiansPerDegree))
+    spec.base_rpy_sd = *sd;
+  if (const auto seed = s.optional_integer("seed")) {
+    if (*seed < 0)
+      s.fail_at(s.node("seed"), "[robot.actual] seed must be >= 0, got ", *seed);
+    spec.seed = static_cast<std::uint64_t>(*seed);
+  }
+  return spec;
 }
 
 }  // namespace
 
 std::string cost_space_name(CostSpace space) {
   return space == CostSpace::kTask ? "task" : "joint";
+}
+
+std::string warm_start_name(WarmStart start) {
+  switch (start) {
+    case WarmStart::kModel:
+      return "model";
+    case WarmStart::kKinematic:
+      return "kinematic";
+    default:
+      return "demonstration";
+  }
 }
 
 TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
@@ -295,7 +388,7 @@ TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
 
   {  // [robot]
     const Section s(top.required_table("robot", "the robot and its chain"), "[robot]", source,
-                    {"builtin", "urdf", "base_link", "tip_link", "fixed_joints"});
+                    {"builtin", "urdf", "base_link", "tip_link", "fixed_joints", "actual"});
     const std::optional<std::string> builtin = s.optional_string("builtin");
     const std::optional<std::string> urdf = s.optional_string("urdf");
     if (builtin.has_value() == urdf.has_value())
@@ -324,6 +417,12 @@ TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
         config.fixed_joints[std::string(key.str())] = as_double(value);
       }
     }
+    if (const toml::table* actual = s.optional_table("actual"))
+      config.actual_robot = read_actual_robot(
+          Section(*actual, "[robot.actual]", source,
+                  {"joint_offsets_deg", "joint_offset_sd_deg", "link_offsets_mm",
+                   "link_offset_sd_mm", "base_offset_mm", "base_offset_sd_mm", "base_rpy_deg",
+                   "base_rotation_sd_deg", "seed"}));
   }
 
   std::optional<TimeGrid> grid;
@@ -500,7 +599,7 @@ TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
 
   {  // [learning]
     const Section s(top.required_table("learning", "iterations, repeats and exploration"),
-                    "[learning]", source, {"iterations", "repeats", "exploration"});
+                    "[learning]", source, {"iterations", "repeats", "exploration", "warm_start"});
     for (const auto& [key, target] :
          {std::pair{"iterations", &config.iterations}, std::pair{"repeats", &config.repeats}}) {
       const auto value = s.optional_integer(key);
@@ -516,6 +615,30 @@ TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
       s.fail_at(s.node("exploration"), "[learning] exploration must be in (0, ",
                 kMaxExploration, "] (a variance of the forcing-term weights), got ",
                 config.exploration);
+    if (const auto start = s.optional_string("warm_start")) {
+      if (*start == "demonstration") {
+        config.warm_start = WarmStart::kDemonstration;
+      } else if (*start == "model") {
+        config.warm_start = WarmStart::kModel;
+      } else if (*start == "kinematic") {
+        config.warm_start = WarmStart::kKinematic;
+      } else {
+        s.fail_at(s.node("warm_start"), "[learning] warm_start must be \"demonstration\" (the "
+                  "DMP fitted to the demonstration), \"model\" (the optimum of the task's cost "
+                  "on the planning model) or \"kinematic\" (IK at the via times and a "
+                  "minimum-jerk path through them), got \"", *start, "\"");
+      }
+    }
+  }
+
+  // A robot beside the model changes the tool's positions, not the commanded joints: the
+  // joint-space cost of Eq. (17) would be the same on it, and learning would have nothing to
+  // correct.
+  if (config.actual_robot && config.cost_space != CostSpace::kTask) {
+    const toml::node* actual = document.at_path("robot.actual").node();
+    top.fail_at(actual, "[robot.actual] (a robot that differs from the model) needs the "
+                "task-space cost, [cost] space = \"task\": this task's cost is Eq. (17) on "
+                "joint configurations, which calibration errors do not change");
   }
   return config;
 }

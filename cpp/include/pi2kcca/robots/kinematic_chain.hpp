@@ -58,6 +58,13 @@ class KinematicChain {
   /// runs on, and two threads computing on one chain race. Keep the copy alive as long as any
   /// KDL solver made on it (they hold a reference).
   KDL::Chain copy_kdl_chain() const { return *kdl_; }
+  /// The number of KDL segments (link_names().size() - 1; locked joints are fixed segments).
+  int n_segments() const { return static_cast<int>(links_.size()) - 1; }
+
+  /// The same joints, links and limits on other geometry: `geometry` must have the segments of
+  /// copy_kdl_chain() (same names and joint types, in order), e.g. moved by calibration errors
+  /// (calibration.hpp). Throws std::invalid_argument naming the first segment that differs.
+  KinematicChain with_geometry(KDL::Chain geometry) const;
 
  private:
   std::string robot_name_;

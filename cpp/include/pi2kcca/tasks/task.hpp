@@ -10,6 +10,7 @@
 // violations of the joint and velocity limits. See docs/tasks.md.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -102,6 +103,8 @@ struct TaskReport {
   std::string summary() const;
 };
 
+class ActualRobot;
+
 class Task {
  public:
   /// Builds the task: loads the robot and chain, runs inverse kinematics on the Cartesian points
@@ -152,6 +155,15 @@ class Task {
   int iterations() const { return config_.iterations; }
   int repeats() const { return config_.repeats; }
   double exploration() const { return config_.exploration; }
+  /// Where learning starts (the file's [learning] warm_start; the demonstration by default).
+  WarmStart warm_start() const { return config_.warm_start; }
+
+  /// True if the file describes a robot that differs from the planning model ([robot.actual]).
+  bool has_actual_robot() const { return config_.actual_robot.has_value(); }
+  /// That robot for a run: its errors drawn from `seed` (the run's seed) unless the file fixes
+  /// the draw. Defined in actual_robot.cpp (include pi2kcca/tasks/actual_robot.hpp). Throws
+  /// std::invalid_argument if the task has no actual robot.
+  ActualRobot actual_robot(std::uint64_t seed) const;
 
   /// The report of a trajectory on the task's grid (N x n). Thread-safe: each call makes its own
   /// kinematics workspace (this is not a hot path).
@@ -168,6 +180,11 @@ class Task {
   RowMatrixXd end_effector_path(const Trajectory& trajectory) const;
 
  private:
+  friend class ActualRobot;
+  // evaluate() with another cost and chain (an actual robot's).
+  TaskReport evaluate(const Trajectory& trajectory, const Cost& cost,
+                      const KinematicChain& chain) const;
+
   // Everything the constructor computes, built in one go (task.cpp) because most of the members
   // have no default state and each step needs the previous ones.
   struct Parts;

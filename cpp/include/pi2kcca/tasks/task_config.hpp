@@ -18,6 +18,7 @@
 #include "pi2kcca/cost/via_point_cost.hpp"
 #include "pi2kcca/dmp/demonstration.hpp"
 #include "pi2kcca/dmp/dmp.hpp"
+#include "pi2kcca/robots/calibration.hpp"
 
 namespace pi2kcca {
 
@@ -74,6 +75,19 @@ enum class CostSpace {
 /// "joint" or "task".
 std::string cost_space_name(CostSpace space);
 
+/// Where learning starts (the file's `[learning] warm_start`).
+enum class WarmStart {
+  /// The DMP fitted to the demonstration (the paper's start).
+  kDemonstration,
+  /// The weights that minimise the task's known cost on the planning model.
+  kModel,
+  /// A kinematic start: IK at the via times, a minimum-jerk joint path through them, fitted.
+  kKinematic,
+};
+
+/// "demonstration", "model" or "kinematic".
+std::string warm_start_name(WarmStart start);
+
 /// When a movement counts as a success (the file's `[success]`): the tool within these
 /// distances of every via point (at its time) and of the end point (at the last step), and
 /// within the angle of every via orientation. The defaults are documented in docs/tasks.md.
@@ -100,6 +114,9 @@ struct TaskConfig {
   std::string base_link, tip_link;
   /// Joints locked at a value (rad or m), e.g. the Sawyer's right_j6.
   std::map<std::string, double> fixed_joints;
+  /// The robot that executes the roll-outs when it differs from the planning model above (the
+  /// file's `[robot.actual]`, in SI units here); unset: the robot is its model.
+  std::optional<CalibrationSpec> actual_robot;
 
   /// Movement duration and time step, s; the duration is a whole number of steps.
   double duration = 0.0, dt = 0.0;
@@ -128,6 +145,8 @@ struct TaskConfig {
   int repeats = 20;
   /// lambda_init (OptimizerConfig::exploration), this task's default.
   double exploration = 1.0;
+  /// Where learning starts.
+  WarmStart warm_start = WarmStart::kDemonstration;
 };
 
 /// Parses a task file's text. Relative paths in it (a URDF, a CSV) are resolved against
