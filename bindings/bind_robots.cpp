@@ -6,6 +6,7 @@
 
 #include "locking.hpp"
 #include "numpy.hpp"
+#include "pi2kcca/robots/calibration.hpp"
 #include "pi2kcca/robots/kinematic_chain.hpp"
 #include "pi2kcca/robots/kinematics_solver.hpp"
 #include "pi2kcca/robots/robot_model.hpp"
@@ -15,6 +16,13 @@ namespace pi2kcca::bindings {
 namespace {
 
 const IkOptions kIkDefaults;
+
+RowMatrixXd to_rows(const std::vector<Eigen::Vector3d>& offsets) {
+  RowMatrixXd out(static_cast<Eigen::Index>(offsets.size()), 3);
+  for (size_t i = 0; i < offsets.size(); ++i)
+    out.row(static_cast<Eigen::Index>(i)) = offsets[i].transpose();
+  return out;
+}
 
 IkTarget make_target(const py::object& position, const py::object& rotation) {
   IkTarget target;
@@ -258,6 +266,55 @@ void bind_robots(py::module_& m) {
          [](KinematicsSolver& s, const IkTarget& target, const Eigen::VectorXd& reference,
             const IkOptions& options) { return s.inverse_kinematics(target, reference, options); },
          kInverseKinematicsDoc);
+
+  py::class_<CalibrationErrors>(
+      m, "CalibrationErrors",
+      "The errors of an actual robot against its model, for one chain (rad, m): the actual "
+      "robot at commanded q is the model at q + joint_offsets, each segment's origin moved by "
+      "its offset (in its parent link's frame), seen from a base moved by base_translation and "
+      "base_rotation. See perturbed_chain and Task.actual_robot.")
+      .def(py::init([](const py::object& joint_offsets, const py::object& segment_offsets,
+                       const py::object& base_translation, const py::object& base_rotation) {
+             CalibrationErrors e;
+             e.joint_offsets = to_vector(joint_offsets, "joint_offsets");
+             const RowMatrixXd rows = to_matrix(segment_offsets, "segment_offsets", -1, 3);
+             for (Eigen::Index i = 0; i < rows.rows(); ++i)
+               e.segment_offsets.push_back(rows.row(i).transpose());
+             e.base_translation = to_vector(base_translation, "base_translation", 3);
+             e.base_rotation = to_matrix(base_rotation, "base_rotation", 3, 3);
+             return e;
+           }),
+           py::arg("joint_offsets"), py::arg("segment_offsets"),
+           py::arg("base_translation") = to_numpy(Eigen::Vector3d::Zero().eval()),
+           py::arg("base_rotation") = to_numpy(RowMatrixXd(Eigen::Matrix3d::Identity())),
+           "joint_offsets (n,) rad; segment_offsets (n_segments, 3) m, one row per link after "
+           "the chain's base; base_translation (3,) m; base_rotation (3, 3). Checked against a "
+           "chain by perturbed_chain.")
+      .def_static("zero", &CalibrationErrors::zero, py::arg("chain"), "No error, for chain.")
+      .def_property_readonly(
+          "joint_offsets", [](const CalibrationErrors& e) { return to_numpy(e.joint_offsets); },
+          "(n,) rad; 0 for a prismatic joint.")
+      .def_property_readonly(
+          "segment_offsets",
+          [](const CalibrationErrors& e) { return to_numpy(to_rows(e.segment_offsets)); },
+          "(n_segments, 3) m, in each segment's parent link frame.")
+      .def_property_readonly(
+          "base_translation",
+          [](const CalibrationErrors& e) { return to_numpy(e.base_translation); }, "(3,) m")
+      .def_property_readonly(
+          "base_rotation",
+          [](const CalibrationErrors& e) { return to_numpy(RowMatrixXd(e.base_rotation)); },
+          "(3, 3)")
+      .def("check", &CalibrationErrors::check, py::arg("chain"),
+           "ValueError naming the value if the errors do not fit chain.");
+  m.def("perturbed_chain", &perturbed_chain, py::arg("nominal"), py::arg("errors"),
+        "The chain of the robot with these CalibrationErrors: nominal's joints, links and "
+        "limits, the perturbed geometry.");
+  m.def("rotation_from_rpy",
+        [](const py::object& rpy) {
+          return to_numpy(RowMatrixXd(rotation_from_rpy(to_vector(rpy, "rpy", 3))));
+        },
+        py::arg("rpy"), "The rotation (3, 3) of URDF's rpy (3,), rad: Rz(yaw) Ry(pitch) Rx(roll).");
 }
 
 }  // namespace pi2kcca::bindings

@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "numpy.hpp"
+#include "pi2kcca/tasks/actual_robot.hpp"
 #include "pi2kcca/tasks/success.hpp"
 #include "pi2kcca/tasks/task.hpp"
 
@@ -33,6 +34,12 @@ Trajectory to_trajectory(const py::handle& obj, const Task& task) {
   t.forcing = to_matrix(field("forcing"), "trajectory forcing", steps, n);
   t.times = Eigen::VectorXd::LinSpaced(steps, 0.0, task.grid().duration());
   return t;
+}
+
+// A movement argument: weights (D, M) as an array, or a trajectory as evaluate() takes it.
+bool is_trajectory(const py::object& movement) {
+  return py::isinstance<Trajectory>(movement) || py::hasattr(movement, "positions") ||
+         py::isinstance<py::dict>(movement);
 }
 
 py::object optional_position(const std::optional<Eigen::Vector3d>& p) {
@@ -193,6 +200,93 @@ void bind_tasks(py::module_& m) {
                ", end_error_mm=" + std::string(py::repr(py::float_(r.end_error_mm))) + ")";
       });
 
+  py::class_<ToolPositions>(m, "ToolPositions",
+                            "Where the actual robot's tool was, m in the task's base frame.")
+      .def_property_readonly(
+          "via", [](const ToolPositions& p) { return to_numpy(p.via); },
+          "(V, 3): at each via point's time.")
+      .def_property_readonly(
+          "end", [](const ToolPositions& p) { return to_numpy(p.end); }, "(3,): at the end.");
+
+  py::class_<ActualRobot>(
+      m, "ActualRobot",
+      "The robot that executes a task's roll-outs when it differs from the planning model "
+      "(the task file's [robot.actual]), for one run: Task.actual_robot(seed). Its cost is the "
+      "task's (the same weights and targets) on the actual robot's forward kinematics: "
+      "Optimizer(task.dmp, robot.cost, ...) performs its roll-outs on the robot. Constant.")
+      .def(py::init<const Task&, std::uint64_t>(), py::arg("task"), py::arg("seed"))
+      .def_property_readonly("seed", &ActualRobot::seed,
+                             "The seed the errors were drawn from (the file's or the run's).")
+      .def_property_readonly("errors", &ActualRobot::errors, "Its CalibrationErrors.")
+      .def_property_readonly("chain", &ActualRobot::chain,
+                             "The perturbed KinematicChain (the task's joints and limits).")
+      .def_property_readonly("cost", &ActualRobot::cost,
+                             "The task's TaskSpaceCost on the actual robot's kinematics.")
+      .def_property_readonly("task", &ActualRobot::task, "The task it executes.")
+      .def(
+          "evaluate",
+          [](const ActualRobot& r, const py::object& trajectory) {
+            const Trajectory movement = to_trajectory(trajectory, r.task());
+            py::gil_scoped_release release;
+            return r.evaluate(movement);
+          },
+          py::arg("trajectory"),
+          "Task.evaluate on the actual robot: the TaskReport of a trajectory (N, n) with the "
+          "cost and the tool's errors measured on it.")
+      .def(
+          "tip_errors",
+          [](const ActualRobot& r, const py::object& movement) {
+            const Task& t = r.task();
+            if (!is_trajectory(movement)) {
+              const Eigen::MatrixXd w =
+                  to_matrix(movement, "weights", t.dmp().n_dofs(), t.dmp().n_basis());
+              py::gil_scoped_release release;
+              return r.tip_errors(w);
+            }
+            const Trajectory trajectory = to_trajectory(movement, t);
+            py::gil_scoped_release release;
+            return r.tip_errors(trajectory);
+          },
+          py::arg("movement"),
+          "TipErrors on the actual robot of the task's DMP with weights (D, M), or of a "
+          "trajectory on the task's grid.")
+      .def(
+          "measure",
+          [](const ActualRobot& r, const py::object& movement) {
+            const Task& t = r.task();
+            if (!is_trajectory(movement)) {
+              const Eigen::MatrixXd w =
+                  to_matrix(movement, "weights", t.dmp().n_dofs(), t.dmp().n_basis());
+              py::gil_scoped_release release;
+              return r.measure(w);
+            }
+            const Trajectory trajectory = to_trajectory(movement, t);
+            py::gil_scoped_release release;
+            return r.measure(trajectory);
+          },
+          py::arg("movement"),
+          "ToolPositions: the actual tool at the via times (V, 3) and the end (3,), m, for "
+          "weights (D, M) or a trajectory.")
+      .def(
+          "end_effector_path",
+          [](const ActualRobot& r, const py::object& trajectory) {
+            const py::object positions =
+                py::hasattr(trajectory, "positions") ? trajectory.attr("positions") : trajectory;
+            const RowMatrixXd q = to_matrix(positions, "joint positions", -1, r.task().n_joints());
+            RowMatrixXd path;
+            {
+              py::gil_scoped_release release;
+              path = r.end_effector_path(q);
+            }
+            return to_numpy(path);
+          },
+          py::arg("trajectory"),
+          "The actual tool's positions (N, 3), m, along a Trajectory or joint positions (N, n).")
+      .def("__repr__", [](const ActualRobot& r) {
+        return "ActualRobot(task='" + r.task().name() + "', seed=" + std::to_string(r.seed()) +
+               ")";
+      });
+
   task
       // Building a task (IK of its points, the DMP fit) takes up to ~0.1 s: without the GIL.
       .def_static("from_toml", &Task::from_toml, py::arg("text"), py::arg("base_dir") = ".",
@@ -245,6 +339,16 @@ void bind_tasks(py::module_& m) {
       .def_property_readonly("repeats", &Task::repeats)
       .def_property_readonly("exploration", &Task::exploration,
                              "lambda_init, this task's default (OptimizerConfig.exploration).")
+      .def_property_readonly(
+          "warm_start", [](const Task& t) { return warm_start_name(t.warm_start()); },
+          "Where learning starts: 'demonstration' (default), 'model' or 'kinematic' (the "
+          "file's [learning] warm_start).")
+      .def_property_readonly("has_actual_robot", &Task::has_actual_robot,
+                             "True if the file has a [robot.actual]: a robot beside the model.")
+      .def("actual_robot", &Task::actual_robot, py::arg("seed"),
+           py::call_guard<py::gil_scoped_release>(),
+           "The ActualRobot of a run with this seed (the file's seed, if given, wins); "
+           "ValueError if the task has none.")
       .def(
           "evaluate",
           [](const Task& t, const py::object& trajectory) {
@@ -259,8 +363,7 @@ void bind_tasks(py::module_& m) {
           "tip_errors",
           [](const Task& t, const py::object& movement) {
             // Weights (D, M) as an array, or a trajectory like evaluate()'s.
-            if (!py::isinstance<Trajectory>(movement) && !py::hasattr(movement, "positions") &&
-                !py::isinstance<py::dict>(movement)) {
+            if (!is_trajectory(movement)) {
               const Eigen::MatrixXd w =
                   to_matrix(movement, "weights", t.dmp().n_dofs(), t.dmp().n_basis());
               py::gil_scoped_release release;

@@ -1039,12 +1039,19 @@ def _tasks(args: argparse.Namespace, argv: list[str]) -> int:
     names = list(pi2kcca.task_names())
     width = max(len(n) for n in names)
     print(f"{'task':<{width}}  {'cost':<5}  description")
+    gap = []
     for name in names:
         task = pi2kcca.load_task(name)
         print(f"{name:<{width}}  {task.cost_space:<5}  {task.description}")
+        if task.has_actual_robot:
+            gap.append(name)
     print("\ncost: 'joint' is the paper's Eq. (17) on joint-space via points; 'task' puts the via "
           "and end points on the tool\n(forward kinematics), so the arm chooses how to reach "
           "them (docs/tasks.md).")
+    if gap:
+        print(f"{', '.join(gap)}: executed by a robot that differs from its model "
+              "([robot.actual], docs/tasks.md \"A robot beside the model\"); `reproduce` runs "
+              "them only with --tasks.")
     print("`pi2kcca tasks show NAME` prints a task's TOML; save it, edit it, and pass the "
           "file to `pi2kcca run` or `pi2kcca reproduce --tasks`.")
     return 0

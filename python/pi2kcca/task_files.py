@@ -104,9 +104,10 @@ def task_of(source: TaskSource):
 
 
 def default_tasks() -> list[str]:
-    """Every preset: the paper's three in the paper's order, then their task-space twins in
-    the same order, then any other."""
+    """The paper's three presets in the paper's order, then their task-space twins in the same
+    order. The reality-gap presets (``*-gap``, executed by a robot that differs from its model)
+    run only when asked for by name."""
     names = list(pi2kcca.task_names())
     paper = [n for n in PAPER_NUMBERS if n in names]
     twins = [n + "-task" for n in paper if n + "-task" in names]
-    return paper + twins + [n for n in names if n not in paper + twins]
+    return paper + twins

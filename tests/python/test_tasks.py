@@ -17,8 +17,8 @@ import pi2kcca
 
 MM = 1e-3
 PUBLISHED_MM = 0.1  # the paper's points are given to 0.1 mm
-PRESETS = ["sawyer-one-via", "sawyer-one-via-task", "scara-one-via", "scara-one-via-task",
-           "scara-two-via", "scara-two-via-task"]
+PRESETS = ["sawyer-one-via", "sawyer-one-via-gap", "sawyer-one-via-task", "scara-one-via",
+           "scara-one-via-task", "scara-two-via", "scara-two-via-gap", "scara-two-via-task"]
 
 
 def planar(q1, q2):
@@ -434,8 +434,8 @@ def test_load_task_of_neither_a_preset_nor_a_file():
     with pytest.raises(
         ValueError,
         match=r"unknown task 'scara-three-via': it is neither a preset "
-        r"\(sawyer-one-via, sawyer-one-via-task, scara-one-via, scara-one-via-task, "
-        r"scara-two-via, scara-two-via-task\)",
+        r"\(sawyer-one-via, sawyer-one-via-gap, sawyer-one-via-task, scara-one-via, "
+        r"scara-one-via-task, scara-two-via, scara-two-via-gap, scara-two-via-task\)",
     ):
         pi2kcca.load_task("scara-three-via")
 
