@@ -11,6 +11,7 @@
 #include <functional>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "pi2kcca/pi2kcca.hpp"
@@ -419,4 +420,32 @@ TEST(ActualRobot, TheGapPresetsMissTheirViaPointsByCentimetreOrder) {
     EXPECT_GT(median, 5.0) << name;
     EXPECT_LT(median, 20.0) << name;
   }
+}
+
+TEST(ActualRobot, ItsCostIsThreadSafeAsTheTaskSpaceCost) {
+  // Calls on one robot's cost from several threads take turns on its kinematics workspace: each
+  // thread's answers are the single-threaded ones, bit for bit.
+  const Task task = pi2kcca::load_task("scara-two-via-gap");
+  const pi2kcca::ActualRobot robot = task.actual_robot(4);
+  std::vector<pi2kcca::Trajectory> movements;
+  for (int k = 0; k < 4; ++k) {
+    Eigen::MatrixXd w = task.dmp().weights();
+    w.array() += 3.0 * k;
+    movements.push_back(task.dmp().rollout(w, task.grid()));
+  }
+  std::vector<Eigen::VectorXd> expected;
+  for (const auto& t : movements) expected.push_back(robot.cost().evaluate(t));
+  std::vector<int> mismatches(4, 0);
+  std::vector<std::thread> threads;
+  for (int k = 0; k < 4; ++k)
+    threads.emplace_back([&, k] {
+      for (int repeat = 0; repeat < 50; ++repeat) {
+        const int m = (k + repeat) % 4;
+        if (robot.cost().evaluate(movements[m]) != expected[m]) ++mismatches[k];
+        if (robot.tip_errors(movements[m]).via_mm != robot.tip_errors(movements[m]).via_mm)
+          ++mismatches[k];
+      }
+    });
+  for (std::thread& t : threads) t.join();
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(mismatches[k], 0) << "thread " << k;
 }

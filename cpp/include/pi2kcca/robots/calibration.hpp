@@ -67,15 +67,15 @@ struct CalibrationSpec {
   /// A fixed draw: this seed instead of the run's.
   std::optional<std::uint64_t> seed;
 
-  /// The errors for `chain`, drawing what is not given from `seed` (the spec's own seed, if it
-  /// has one, wins over this argument). The draw: a local std::mt19937_64 seeded by
+  /// The errors for `chain`, drawing what is not given from `run_seed` (the spec's own `seed`,
+  /// if it has one, wins over it). The draw: a local std::mt19937_64 seeded by
   /// std::seed_seq{seed low 32 bits, seed high 32 bits, "gap"}, so that the stream differs from
   /// an optimiser's on the same run seed; standard normals by Box-Muller on 53-bit uniforms
   /// (the same on every platform), taken in a fixed order whatever is given: n joint offsets,
   /// then 3 per segment (base to tip), then 3 for the base translation, then 3 for the base
   /// rpy. Throws std::invalid_argument for given values of the wrong size, a negative or
   /// non-finite sd, or an offset on a prismatic joint.
-  CalibrationErrors draw(const KinematicChain& chain, std::uint64_t seed) const;
+  CalibrationErrors draw(const KinematicChain& chain, std::uint64_t run_seed) const;
 };
 
 /// The rotation of URDF's rpy: R = Rz(yaw) Ry(pitch) Rx(roll).
