@@ -19,10 +19,12 @@ add_library(pi2kcca_core STATIC
   src/pi2/optimizer.cpp
   src/pi2/pi2_update.cpp
   src/robots/builtin_robots.cpp
+  src/robots/calibration.cpp
   src/robots/kinematic_chain.cpp
   src/robots/kinematics_solver.cpp
   src/robots/robot_model.cpp
   src/robots/urdf_to_kdl.cpp
+  src/tasks/actual_robot.cpp
   src/tasks/presets.cpp
   src/tasks/success.cpp
   src/tasks/task.cpp
@@ -62,7 +64,7 @@ pi2kcca_embed_text_files(
   STRUCT BuiltinPreset ARRAY kBuiltinPresets EXTENSION .toml
   DIR "${PROJECT_SOURCE_DIR}/python/pi2kcca/data/tasks"
   NAMES scara-one-via scara-two-via sawyer-one-via scara-one-via-task scara-two-via-task
-        sawyer-one-via-task)
+        sawyer-one-via-task scara-two-via-gap sawyer-one-via-gap)
 
 if(PI2KCCA_BUILD_APPS)
   # The demo and the writer of its run folder (the format of the Python package's `pi2kcca run`).
