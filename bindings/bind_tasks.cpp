@@ -42,6 +42,21 @@ bool is_trajectory(const py::object& movement) {
          py::isinstance<py::dict>(movement);
 }
 
+// call(movement) of an ActualRobot on weights (D, M) of the task's DMP or on a trajectory, the
+// argument converted first and the call made without the GIL.
+template <typename Call>
+auto on_movement(const ActualRobot& robot, const py::object& movement, Call call) {
+  const Task& t = robot.task();
+  if (!is_trajectory(movement)) {
+    const Eigen::MatrixXd w = to_matrix(movement, "weights", t.dmp().n_dofs(), t.dmp().n_basis());
+    py::gil_scoped_release release;
+    return call(w);
+  }
+  const Trajectory trajectory = to_trajectory(movement, t);
+  py::gil_scoped_release release;
+  return call(trajectory);
+}
+
 py::object optional_position(const std::optional<Eigen::Vector3d>& p) {
   if (!p) return py::none();
   return to_numpy(*p);
@@ -236,16 +251,7 @@ void bind_tasks(py::module_& m) {
       .def(
           "tip_errors",
           [](const ActualRobot& r, const py::object& movement) {
-            const Task& t = r.task();
-            if (!is_trajectory(movement)) {
-              const Eigen::MatrixXd w =
-                  to_matrix(movement, "weights", t.dmp().n_dofs(), t.dmp().n_basis());
-              py::gil_scoped_release release;
-              return r.tip_errors(w);
-            }
-            const Trajectory trajectory = to_trajectory(movement, t);
-            py::gil_scoped_release release;
-            return r.tip_errors(trajectory);
+            return on_movement(r, movement, [&](const auto& m) { return r.tip_errors(m); });
           },
           py::arg("movement"),
           "TipErrors on the actual robot of the task's DMP with weights (D, M), or of a "
@@ -253,16 +259,7 @@ void bind_tasks(py::module_& m) {
       .def(
           "measure",
           [](const ActualRobot& r, const py::object& movement) {
-            const Task& t = r.task();
-            if (!is_trajectory(movement)) {
-              const Eigen::MatrixXd w =
-                  to_matrix(movement, "weights", t.dmp().n_dofs(), t.dmp().n_basis());
-              py::gil_scoped_release release;
-              return r.measure(w);
-            }
-            const Trajectory trajectory = to_trajectory(movement, t);
-            py::gil_scoped_release release;
-            return r.measure(trajectory);
+            return on_movement(r, movement, [&](const auto& m) { return r.measure(m); });
           },
           py::arg("movement"),
           "ToolPositions: the actual tool at the via times (V, 3) and the end (3,), m, for "

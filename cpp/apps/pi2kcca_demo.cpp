@@ -137,6 +137,17 @@ int main(int argc, char** argv) {
   }
   try {
     const pi2kcca::Task task = pi2kcca::load_task(options.task);
+    // The demo learns on the planning model from the demonstration. A task whose roll-outs run
+    // on another robot, or that starts from a warm start (the gap presets), is refused rather
+    // than run as if it were on its model: `pi2kcca run` runs it as the task file says.
+    if (task.has_actual_robot() || task.warm_start() != pi2kcca::WarmStart::kDemonstration)
+      throw std::invalid_argument(
+          task.name() + " has " +
+          (task.has_actual_robot() ? "an actual robot ([robot.actual])"
+                                   : "a warm start (warm_start = \"" +
+                                         pi2kcca::warm_start_name(task.warm_start()) + "\")") +
+          ", which pi2kcca_demo does not run (it learns on the planning model from the "
+          "demonstration); use `pi2kcca run " + options.task + "`");
     pi2kcca::OptimizerConfig config;
     config.algorithm = pi2kcca::parse_algorithm(options.algorithm);
     config.exploration = options.exploration.value_or(task.exploration());

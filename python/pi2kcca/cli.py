@@ -803,12 +803,17 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     start = spec.resolved_start()
     if start != "demonstration":
         where += f", from the {start} warm start"
+    if task.has_actual_robot and not simulated:
+        where += (f", every roll-out on the task's actual robot (its errors drawn from seed "
+                  f"{spec.resolved_robot_seed()}; docs/tasks.md)")
     out.text(f"pi2kcca run: {source.name} ({task.description}) with {label}, {iterations} "
              f"iterations, seed {args.seed}, lambda_init {exploration:g}{where}")
     out.event("start", task=source.name, algorithm=args.algorithm, iterations=iterations,
               seed=args.seed, exploration=exploration, output=str(output),
               max_rollouts=args.max_rollouts, until_success=args.until_success,
-              cost_space=task.cost_space, evaluator="mujoco" if simulated else "model",
+              cost_space=task.cost_space, start=start,
+              evaluator="mujoco" if simulated else ("robot" if task.has_actual_robot
+                                                    else "model"),
               tolerances=tolerances_of(task))
     measured = " (simulated)" if simulated else ""
 
@@ -822,8 +827,9 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
 
     started = time.perf_counter()
     with output_lock(output):
+        # The default: the task's actual robot where its file describes one, else the model.
         evaluator = (evaluators.MujocoEvaluator(task) if simulated
-                     else evaluators.ModelEvaluator(task))
+                     else evaluators.default_evaluator(task, spec.resolved_robot_seed()))
         with _StopOnCtrlC(out) as stop:
             record = run(spec, evaluator, on_iteration=on_iteration, should_stop=stop.requested,
                          until_success=args.until_success, task=task)

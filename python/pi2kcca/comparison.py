@@ -236,6 +236,7 @@ def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print
                 "decline": _quartiles(declines), "mean_decline": float(np.mean(declines)),
                 "successes": sum(at_end), "repeats": reps,
                 "reached": sum(n is not None for n in rollouts),
+                "kept": sum(e and n is not None for e, n in zip(at_end, rollouts)),
                 "median_rollouts": median_rollouts_to_success(rollouts),
                 "median_via_mm": float(np.median(via)),
                 "median_end_mm": float(np.median(end)),
@@ -375,13 +376,15 @@ def render(sources, algorithms, out, seconds, command):
                   f"Cost: {'task space' if task.cost_space == 'task' else 'Eq. (17), joint space'}"
                   f". Success: within {t.via_mm:g} mm of every via point and {t.end_mm:g} mm of "
                   "the end point.", "",
-                  "| algorithm | success (final movement) | median roll-outs to success | "
-                  "median via error, mm | median end error, mm |", "|---|---:|---:|---:|---:|"]
+                  "| algorithm | success at the end | roll-outs to the first success (median) | "
+                  "reached, kept | median via error, mm | median end error, mm |",
+                  "|---|---:|---:|---:|---:|---:|"]
         for a in algorithms:
             e = out["evaluation"][(name, a)]
             n = e["median_rollouts"]
             rollouts = f"{n:g}" if n is not None else f"not reached ({e['reached']}/{e['repeats']})"
             lines.append(f"| {label[a]} | {e['successes']}/{e['repeats']} | {rollouts} | "
+                         f"{e['reached']}, {e['kept']} | "
                          f"{e['median_via_mm']:.2f} | {e['median_end_mm']:.2f} |")
         lines += ["",
                   "| algorithm | tuned exploration | final cost: median [q1, q3] | best | paper "

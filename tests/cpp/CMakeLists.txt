@@ -53,6 +53,10 @@ if(TARGET pi2kcca_demo)
   # (A pass expression makes CTest ignore the exit status; the message is the stricter check.)
   set_tests_properties(pi2kcca_demo.unknown_task PROPERTIES
     PASS_REGULAR_EXPRESSION "^pi2kcca_demo: unknown task 'no-such-task'[^\n]*\n$")
+  # A gap preset (an actual robot beside the model) is refused, not learned on the model.
+  add_test(NAME pi2kcca_demo.gap_task COMMAND pi2kcca_demo sawyer-one-via-gap --iterations 1)
+  set_tests_properties(pi2kcca_demo.gap_task PROPERTIES
+    PASS_REGULAR_EXPRESSION "^pi2kcca_demo: sawyer-one-via-gap has an actual robot [^\n]*use `pi2kcca run sawyer-one-via-gap`\n$")
 endif()
 
 # Every ```cpp block of README.md and docs/*.md, compiled and run as written (issue 16):
