@@ -31,6 +31,7 @@ from pi2kcca import executors, experiment
 from pi2kcca import sweep as sweeps
 from pi2kcca.plan import RunSpec, make_plan
 from pi2kcca.results import load_results
+from pi2kcca.records import RUN_FORMAT_VERSION, RunRecord
 from pi2kcca.runs import execute_run, read_run_record
 from pi2kcca.task_files import resolve_task
 
@@ -141,14 +142,16 @@ def demo_run(demo: Path, tmp_path: Path, task: str, algorithm: str, seed: int,
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert f"wrote run.json, dmp.json, trajectory.csv, trajectory.json to {folder}/" in out.stdout
-    record = read_run_record(folder / "run.json")
-    assert record is not None, "the demo's run.json is not a valid run record"
-    return record, folder
+    assert read_run_record(folder / "run.json") is not None, (
+        "the demo's run.json is not a valid run record")
+    # Compared as JSON, key by key and type by type (int against float, bool against int).
+    return json.loads((folder / "run.json").read_text()), folder
 
 
 # What the demo's record holds beside execute_run's: the command line, which `pi2kcca run`
-# adds too (with its own program and arguments). Every other key is compared, whole.
-NOT_COMPARED = ("command",)
+# adds too (with its own program and arguments), and `pi2kcca run`'s wall time, which the demo
+# does not record. Every other key is compared, whole.
+NOT_COMPARED = ("command", "wall_time_s")
 
 
 STALE = ("; if the demo binary and the installed pi2kcca module were not built from the same "
@@ -226,7 +229,7 @@ def test_the_cpp_demo_writes_the_run_folder_of_the_command_line(demo, tmp_path):
                           "--output", str(tmp_path / "run"), "--quiet"],
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
-    python = read_run_record(tmp_path / "run" / "run.json")
+    python = json.loads((tmp_path / "run" / "run.json").read_text())
     assert_same_run(cpp, python)
     # The policy files are export_policy's, byte for byte (the same DMP writer; Python's repr
     # of every float).
@@ -253,8 +256,8 @@ def test_a_json_output_is_the_run_record_alone(demo, tmp_path):
                           "--output", str(path)], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr
     assert sorted(p.name for p in path.parent.iterdir()) == ["run.json"]
-    cpp = read_run_record(path)
-    assert cpp is not None
+    assert read_run_record(path) is not None
+    cpp = json.loads(path.read_text())
     spec = RunSpec(resolve_task("sawyer-one-via"), "pi2", 0, 0, 4, (), ())
     assert_same_run(cpp, execute_run(spec))
 
