@@ -1,3 +1,3 @@
-from pi2kcca.cli import main
+from pi2kcca.cli import entry
 
-raise SystemExit(main())
+entry()

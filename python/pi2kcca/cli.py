@@ -22,6 +22,7 @@ import math
 import os
 import shlex
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -464,12 +465,14 @@ def _executor(args: argparse.Namespace, runs: int):
 
 
 def _interrupted(out, bar, stop, runs_dir) -> int:
-    """Ctrl-C during reproduce or sweep: one line, the finished runs kept, exit status 130."""
+    """Ctrl-C during reproduce or sweep: one line, the finished runs kept, exit status 130
+    (and after a second Ctrl-C, the program exits at once: see ``entry``)."""
     if bar is not None:
         bar.close()
-    out.event("interrupted", finished=stop.finished, total=stop.total)
+    out.event("interrupted", finished=stop.finished, total=stop.total, at_once=stop.at_once)
+    given_up = " (the runs under way were stopped)" if stop.at_once else ""
     print(f"pi2kcca: interrupted: {stop.finished} of {stop.total} runs finished and kept in "
-          f"{runs_dir}; add --resume to continue", file=sys.stderr)
+          f"{runs_dir}{given_up}; add --resume to continue", file=sys.stderr, flush=True)
     return 130
 
 
@@ -1392,5 +1395,41 @@ def main(argv: list[str] | None = None) -> int:
         print(f"pi2kcca: error: {_one_line(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("pi2kcca: interrupted", file=sys.stderr)
+        # A Ctrl-C outside the places that handle it (or a second one while they do): the
+        # worker processes of any pool still running are ended, not waited for.
+        import signal
+
+        from pi2kcca.executors import end_worker_processes
+
+        # (Another Ctrl-C meanwhile would only interrupt the ending.)
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) \
+            if threading.current_thread() is threading.main_thread() else None
+        try:
+            print("pi2kcca: interrupted", file=sys.stderr, flush=True)
+            end_worker_processes()
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
         return 130
+
+
+def entry() -> None:
+    """The program ``pi2kcca`` (its console script, and ``python -m pi2kcca``): ``main``, then
+    exit with its status. A command stopped by Ctrl-C (status 130) exits at once, without the
+    interpreter's exit handlers, which join the worker pools' threads and processes and could
+    wait for ever (a double Ctrl-C of `reproduce` hung there, issue 27); its files are written
+    atomically and its output is flushed first, and its workers, which die with their parent
+    (``executors.init_worker``), have been ended already."""
+    import signal
+
+    try:
+        code = main()
+    except KeyboardInterrupt:  # (a Ctrl-C while main handled the previous one)
+        code = 130
+    if code == 130:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # stopping already: nothing to interrupt
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(130)
+    raise SystemExit(code)

@@ -13,6 +13,8 @@ class ExperimentError(ValueError):
 class Interrupted(Exception):
     """The experiment was stopped (Ctrl-C); the finished runs are kept on disk."""
 
-    def __init__(self, finished: int, total: int, runs_dir: Path):
+    def __init__(self, finished: int, total: int, runs_dir: Path, at_once: bool = False):
         super().__init__(f"{finished} of {total} runs finished")
         self.finished, self.total, self.runs_dir = finished, total, runs_dir
+        # A second Ctrl-C: the runs in progress were ended, not waited for.
+        self.at_once = at_once

@@ -26,8 +26,11 @@ import concurrent.futures
 import contextlib
 import logging
 import os
+import queue
 import signal
 import sys
+import threading
+import time
 import traceback
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
@@ -145,6 +148,48 @@ def init_worker(parent: int | None = None) -> None:
     _HELD_LOCKS.clear()
 
 
+@contextlib.contextmanager
+def _sigint_held():
+    """Holds SIGINT back (blocked, not lost) in this thread while the block runs, where that
+    is possible (POSIX, the main thread); a Ctrl-C meanwhile arrives when it ends."""
+    if not hasattr(signal, "pthread_sigmask") or \
+            threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def end_processes(processes, grace: float = 1.0) -> None:
+    """Ends worker processes without waiting on them for more than ``grace`` seconds (twice):
+    SIGTERM, then SIGKILL for those still there, each reaped if it has gone."""
+    processes = [p for p in processes if p.exitcode is None]
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.terminate()
+    deadline = time.monotonic() + grace
+    for process in processes:
+        process.join(timeout=max(0.0, deadline - time.monotonic()))
+    for process in processes:
+        if process.exitcode is None:
+            with contextlib.suppress(Exception):
+                process.kill()
+    deadline = time.monotonic() + grace
+    for process in processes:
+        process.join(timeout=max(0.0, deadline - time.monotonic()))
+
+
+def end_worker_processes() -> None:
+    """Ends every worker process this process started (multiprocessing's children: run and
+    figure pools alike), for a command stopped by Ctrl-C that must not wait for them."""
+    import multiprocessing
+
+    end_processes(multiprocessing.active_children())
+
+
 def _die_with_parent(parent: int | None) -> None:
     if not sys.platform.startswith("linux"):
         return
@@ -213,6 +258,8 @@ class LocalExecutor:
         # Each future with its run's index and the pool it went to (for a dead worker's
         # status: a retry may already be on a new pool when the old one's futures come back).
         self._futures: dict[concurrent.futures.Future, tuple[int, Any]] = {}
+        # Futures as they finish, put there by their done-callbacks (see wait()).
+        self._finished: queue.SimpleQueue = queue.SimpleQueue()
         self._inline: collections.deque = collections.deque()
 
     def describe(self) -> str:
@@ -224,10 +271,22 @@ class LocalExecutor:
             return
         if self._pool is None:
             # A pool broken by a dead worker cannot take work again; a new one replaces it.
-            self._pool = concurrent.futures.ProcessPoolExecutor(
-                max_workers=self.workers, mp_context=pool_context(),
-                initializer=init_worker, initargs=(os.getpid(),))
-        self._futures[self._pool.submit(attempt, execute, spec)] = index, self._pool
+            # Its workers are forked in its first submit: Ctrl-C is held back meanwhile, since
+            # one arriving inside a fork was lost ("Exception ignored in ... _releaseLock:
+            # KeyboardInterrupt" from logging's fork handler) and one arriving before the pool
+            # is recorded here could leave its workers unknown to stop() and kill().
+            with _sigint_held():
+                pool = concurrent.futures.ProcessPoolExecutor(
+                    max_workers=self.workers, mp_context=pool_context(),
+                    initializer=init_worker, initargs=(os.getpid(),))
+                self._track(pool.submit(attempt, execute, spec), index, pool)
+                self._pool = pool
+            return
+        self._track(self._pool.submit(attempt, execute, spec), index, self._pool)
+
+    def _track(self, future: concurrent.futures.Future, index: int, pool) -> None:
+        self._futures[future] = index, pool
+        future.add_done_callback(self._finished.put)
 
     def busy(self) -> bool:
         return bool(self._inline or self._futures)
@@ -236,9 +295,17 @@ class LocalExecutor:
         if self._inline:
             index, execute, spec = self._inline.popleft()
             return [(index, *attempt(execute, spec))]
-        done, _ = concurrent.futures.wait(self._futures,
-                                          return_when=concurrent.futures.FIRST_COMPLETED)
-        return [self._outcome(f) for f in done]
+        # Not concurrent.futures.wait: it takes the lock of every future in turn, and a Ctrl-C
+        # between two of them left locks held by this thread for ever. The pool's manager
+        # thread then blocked on the next result, never stopped the workers (left waiting
+        # for work: one reading the call queue's pipe, the other on its lock), and the
+        # pool's shutdown, the first Ctrl-C's wait and the interpreter's exit all waited on
+        # it (issue 27). A queue filled by done-callbacks holds no lock of a future here.
+        done = [self._finished.get()]
+        with contextlib.suppress(queue.Empty):
+            while True:
+                done.append(self._finished.get_nowait())
+        return [self._outcome(f) for f in done if f in self._futures]
 
     def _outcome(self, future: concurrent.futures.Future) -> Outcome:
         index, pool = self._futures.pop(future)
@@ -272,24 +339,27 @@ class LocalExecutor:
         return [self._outcome(f) for f in finished]
 
     def kill(self) -> None:
-        """After a second Ctrl-C: ends the runs in progress at once (their work is lost)."""
+        """After a second Ctrl-C: ends the runs in progress at once (their work is lost).
+
+        Nothing here waits without a bound: the workers get SIGTERM, and SIGKILL if they are
+        still there after a second (a run in C++ code, or a worker stuck on a lock of the
+        pool's queues); then the pool's manager thread, which notices the dead workers and
+        ends, is given a second. (pool.shutdown(wait=True), or joining a worker, could wait
+        for ever: the double Ctrl-C of issue 27 hung on a worker blocked reading the pool's
+        call queue and another on its lock.)"""
         self._inline.clear()
         pool, self._pool = self._pool, None
         if pool is not None:
             processes = list((getattr(pool, "_processes", None) or {}).values())
             manager = getattr(pool, "_executor_manager_thread", None)
-            for process in processes:
-                process.terminate()
-            pool.shutdown(wait=False, cancel_futures=True)
-            # The pool's manager thread notices the terminated workers and ends, closing its
-            # wake-up pipe. Left to do that while the interpreter exits, it races with
-            # concurrent.futures' exit handler, which writes to that pipe (CPython 3.11:
-            # "OSError: [Errno 9] Bad file descriptor" printed after the message, seen under
-            # load). So it is waited for here, briefly.
-            for process in processes:
-                process.join(timeout=5)
+            end_processes(processes)
+            with contextlib.suppress(Exception):  # (a pool half shut down by the first Ctrl-C)
+                pool.shutdown(wait=False, cancel_futures=True)
+            # The manager thread, left to end while the interpreter exits, raced with
+            # concurrent.futures' exit handler over its wake-up pipe (CPython 3.11: "OSError:
+            # [Errno 9] Bad file descriptor" after the message, seen under load).
             if manager is not None:
-                manager.join(timeout=5)
+                manager.join(timeout=1.0)
         self._futures.clear()
 
     def close(self) -> None:
@@ -482,6 +552,7 @@ def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bo
         else:
             executor.submit(index, execute, spec)
 
+    runs_dir = jobs[0][1] if jobs else Path("runs")
     try:
         for index in pending:
             executor.submit(index, execute, jobs[index][0])
@@ -489,17 +560,22 @@ def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bo
             for outcome in executor.wait():
                 handle(*outcome, retry=True)
     except KeyboardInterrupt:
+        # Everything after the first Ctrl-C, storing the runs that finish included, is inside
+        # this try, so that a second one, wherever it lands, ends the workers at once.
         try:
             if on_interrupt:
                 on_interrupt(executor.in_progress())
-            outcomes = executor.stop()
+            for outcome in executor.stop():
+                if outcome[1] == "ok":
+                    handle(*outcome, retry=False)
         except KeyboardInterrupt:  # a second Ctrl-C: the runs in progress are given up
             executor.kill()
-            outcomes = []
-        for outcome in outcomes:
-            if outcome[1] == "ok":
-                handle(*outcome, retry=False)
-        raise Interrupted(done, total, jobs[0][1] if jobs else Path("runs")) from None
+            raise Interrupted(done, total, runs_dir, at_once=True) from None
+        raise Interrupted(done, total, runs_dir) from None
     finally:
+        if sys.exc_info()[0] not in (None, Interrupted):
+            # Leaving on anything else (a Ctrl-C at the very start of the handler above, an
+            # error of ours): close() would wait for the runs in progress; nothing waits.
+            executor.kill()
         executor.close()
     return records, failures

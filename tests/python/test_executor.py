@@ -231,3 +231,107 @@ def test_cli_lists_the_failed_runs(monkeypatch, tmp_path, capsys):
     assert "1 of 4 runs failed after their retries" in err and "--resume" in err
     assert "Traceback" not in err and not (tmp_path / "results.json").exists()
     assert len(list((tmp_path / "runs").rglob("repeat-*[0-9].json"))) == 3
+
+
+def _interrupt_at(opcode: int, call, watched=("executors.py", "concurrent/futures/")):
+    """Runs ``call()`` with a KeyboardInterrupt raised at its ``opcode``-th bytecode, counting
+    only the code of ``watched`` files (where a Ctrl-C's KeyboardInterrupt can surface, between
+    two bytecodes); True if ``call`` ran to its end first."""
+    count = 0
+
+    def local(frame, event, arg):
+        nonlocal count
+        if event == "opcode":
+            count += 1
+            if count == opcode:
+                raise KeyboardInterrupt
+        return local
+
+    def tracer(frame, event, arg):
+        if any(part in frame.f_code.co_filename.replace("\\", "/") for part in watched):
+            frame.f_trace_opcodes = True
+            return local
+        return None
+
+    sys.settrace(tracer)
+    try:
+        call()
+        return True
+    except KeyboardInterrupt:
+        return False
+    finally:
+        sys.settrace(None)
+
+
+def _is_held(lock) -> bool:
+    """Whether some thread holds ``lock``, tried from a new thread (the thread that holds an
+    RLock may take it again)."""
+    free = []
+
+    def probe():
+        free.append(lock.acquire(blocking=False))
+        if free[0]:
+            lock.release()
+
+    thread = threading.Thread(target=probe)
+    thread.start()
+    thread.join()
+    return not free[0]
+
+
+def test_a_ctrl_c_anywhere_in_wait_leaves_no_future_locked():
+    # concurrent.futures.wait takes the lock of every future in turn: a Ctrl-C between two
+    # left locks held by the main thread for ever, the pool's manager thread blocked on the
+    # next result, and the first Ctrl-C's wait, the second's and the exit all hung on it
+    # (issue 27). LocalExecutor.wait is interrupted here at every bytecode in turn, with two
+    # runs in progress and one finished, and no future's lock may stay held.
+    executor = executors.LocalExecutor(3)  # two workers busy, one for the quick runs
+    try:
+        for index in range(2):
+            executor.submit(index, time.sleep, 120)  # in progress throughout
+        finished = 0
+        for opcode in range(1, 400):
+            executor.submit(100 + opcode, repr, opcode)  # finishes at once
+            # (White-box: the executor's futures, to wait for the quick one without wait().)
+            quick = list(executor._futures)[-1]
+            deadline = time.monotonic() + 60
+            while not quick.done():
+                assert time.monotonic() < deadline
+                time.sleep(0.001)
+            if _interrupt_at(opcode, executor.wait):
+                finished += 1
+                if finished == 3:  # wait() ran to its end: every bytecode has been tried
+                    break
+            locked = [index for future, (index, _) in executor._futures.items()
+                      if _is_held(future._condition)]
+            assert not locked, f"a Ctrl-C at bytecode {opcode} of wait() left runs {locked} " \
+                               "locked"
+        assert finished == 3, "wait() never ran to its end"
+    finally:
+        executor.kill()
+
+
+def test_a_second_ctrl_c_while_the_finished_runs_are_stored_stops_at_once(tmp_path):
+    # The first Ctrl-C (here raised where the first run is stored) waits for the runs under
+    # way and stores them; a second one while they are stored escaped as a bare
+    # KeyboardInterrupt, and leaving perform_runs then waited for the pool (issue 27). Now it
+    # is Interrupted(at_once=True), with no worker left.
+    import multiprocessing
+
+    from pi2kcca.errors import Interrupted
+
+    plan = make_plan(tasks=["scara-one-via"], algorithms=["pi2"], repeats=6, iterations=2)
+    jobs = [(spec, tmp_path / "runs") for spec in plan.runs()]
+    calls = []
+
+    def on_run(record, done, total, reused):
+        calls.append(record["repeat"])
+        if len([c for c in calls if isinstance(c, int)]) <= 2:  # the first stored run, then
+            raise KeyboardInterrupt                             # the first stored by stop()
+
+    with pytest.raises(Interrupted) as stop:
+        executors.perform_runs(jobs, executors.LocalExecutor(2), on_run=on_run,
+                               on_interrupt=lambda n: calls.append(f"{n} under way"))
+    assert stop.value.at_once, calls
+    assert calls[1].endswith("under way") and len(calls) == 3, calls
+    assert not multiprocessing.active_children()

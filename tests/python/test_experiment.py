@@ -12,6 +12,7 @@ import copy
 import csv
 import json
 import os
+import re
 import shlex
 import shutil
 import signal
@@ -410,38 +411,87 @@ def test_ctrl_c_on_run_writes_the_run_so_far(tmp_path):
                                                                     rel=1e-12)
 
 
-def test_ctrl_c_on_reproduce_says_it_waits_and_a_second_one_stops_at_once(tmp_path):
-    # Runs far longer than the test waits (on any machine), so that "at once" is measurable.
+def _quick_then_long(folder: Path) -> list[str]:
+    """Two task files: "quick" (2 runs of 2 iterations) planned before "long" (3 runs of a
+    million iterations, far longer than any test waits): once both quick runs are stored,
+    the workers are on long runs, on any machine."""
+    text = pi2kcca.preset_toml("scara-two-via")
+    paths = []
+    for name, iterations, repeats in (("quick", 2, 2), ("long", 1000000, 3)):
+        path = folder / f"{name}.toml"
+        path.write_text(text.replace('name = "scara-two-via"', f'name = "{name}"')
+                        .replace("iterations = 80 ", f"iterations = {iterations} ")
+                        .replace("repeats = 20 ", f"repeats = {repeats} "))
+        paths.append(str(path))
+    return paths
+
+
+# Where the second Ctrl-C lands: as soon as the first one's "waiting" line is out, and a little
+# later, each three times: a double Ctrl-C hung 3 times in 4 (issue 27). (Not both at once: a
+# SIGINT sent while another is pending reaches the process as one, as POSIX does not queue
+# them; that is one Ctrl-C, and it waits for the runs under way, as the first should.)
+@pytest.mark.parametrize("second", ["after-the-message", "later"] * 3)
+def test_ctrl_c_on_reproduce_says_it_waits_and_a_second_one_stops_at_once(tmp_path, second):
     output = tmp_path / "out"
     process = _start_as_from_a_terminal(
-        "reproduce", "--tasks", "scara-two-via", "--algorithms", "pi2", "--repeats", "2",
-        "--iterations", "1000000", "--workers", "2", "--output", str(output))
+        "reproduce", "--tasks", *_quick_then_long(tmp_path), "--algorithms", "pi2",
+        "--workers", "2", "--output", str(output))
     try:
-        _interrupt_twice(process, output)
+        _interrupt_twice(process, output, second)
     finally:
         with contextlib.suppress(ProcessLookupError):
             os.killpg(process.pid, signal.SIGKILL)  # whatever happened: no runs left behind
+        process.communicate()
 
 
-def _interrupt_twice(process, output):
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not (output / "plan.json").exists():
-        time.sleep(0.05)
-    time.sleep(2.0)  # the workers have started their runs
+def _session_alive(session: int) -> list[int]:
+    """The processes of a session that are not zombies (Linux /proc), [] elsewhere."""
+    out = []
+    for entry in Path("/proc").glob("[0-9]*"):
+        with contextlib.suppress(OSError, ValueError, IndexError):
+            stat = (entry / "stat").read_text()
+            fields = stat[stat.rindex(")") + 2:].split()
+            if int(fields[3]) == session and fields[0] != "Z":
+                out.append(int(entry.name))
+    return out
+
+
+def _interrupt_twice(process, output, second):
+    # The first Ctrl-C once both quick runs are stored, not after a guessed sleep.
+    quick = [output / "runs" / "quick" / "pi2" / f"repeat-{r:03d}.json" for r in (0, 1)]
+    deadline = time.monotonic() + 120
+    while not all(p.exists() for p in quick):
+        assert process.poll() is None, process.communicate()[1]
+        assert time.monotonic() < deadline, "the quick runs took more than 120 s"
+        time.sleep(0.01)
     os.killpg(process.pid, signal.SIGINT)
     waiting = ""
     deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and "waiting for the" not in waiting:
+    while "waiting for the" not in waiting and time.monotonic() < deadline:
         waiting += process.stderr.readline()
-    assert "pi2kcca: Ctrl-C: waiting for the 2 runs under way to finish and be stored; " \
-        "Ctrl-C again stops at once, without them" in waiting, waiting
-    second = time.monotonic()
+    assert re.search(r"pi2kcca: Ctrl-C: waiting for the [23] runs under way to finish and "
+                     "be stored; Ctrl-C again stops at once, without them", waiting), waiting
+    if second == "later":
+        time.sleep(0.3)
+    sent = time.monotonic()
     os.killpg(process.pid, signal.SIGINT)
-    _, stderr = process.communicate(timeout=60)
-    assert time.monotonic() - second < 15, "the second Ctrl-C waited for the runs"
+    try:
+        _, stderr = process.communicate(timeout=30)  # (a hang fails here, not at the CI limit)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"a second Ctrl-C ({second}) did not stop reproduce within 30 s")
+    stderr = waiting + stderr
+    assert time.monotonic() - sent < 15, "the second Ctrl-C waited for the runs"
     assert process.returncode == 130, stderr
-    assert "Traceback" not in stderr and "interrupted: 0 of 2 runs finished" in stderr
-    assert not list((output / "runs").rglob("repeat-*.json"))
+    assert "Traceback" not in stderr and "Exception ignored" not in stderr, stderr
+    last = [line for line in stderr.splitlines() if line.startswith("pi2kcca:")][-1]
+    assert last == (f"pi2kcca: interrupted: 2 of 5 runs finished and kept in {output / 'runs'} "
+                    "(the runs under way were stopped); add --resume to continue"), last
+    assert not list((output / "runs" / "long").rglob("repeat-*.json"))
+    # Nothing of it is left running: the workers were ended, not waited for.
+    deadline = time.monotonic() + 5
+    while _session_alive(process.pid) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not _session_alive(process.pid), "worker processes outlived the command"
 
 
 def test_seeds_depend_only_on_the_base_seed_and_the_run():
