@@ -173,7 +173,8 @@ class RunSpec:
         return f"{self.task.name}/{self.algorithm}/{self.repeat}"
 
     def file(self, runs_dir: Path) -> Path:
-        return runs_dir / _safe(self.task.name) / self.algorithm / f"repeat-{self.repeat:03d}.json"
+        # The task-file parser allows only names that are plain folder names (docs/tasks.md).
+        return runs_dir / self.task.name / self.algorithm / f"repeat-{self.repeat:03d}.json"
 
     def settings(self) -> dict[str, Any]:
         """What a stored run must match to be reused by resume."""
@@ -183,10 +184,6 @@ class RunSpec:
             "iterations": self.iterations, "option_overrides": dict(self.options),
             "snapshot_iterations": list(self.snapshot_iterations),
         })
-
-
-def _safe(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_." else "_" for c in name) or "task"
 
 
 @dataclasses.dataclass

@@ -680,6 +680,50 @@ TEST(TaskErrorsMore, CsvOfTheWrongLength) {
   EXPECT_NE(message.find("[movement] duration is 5 s"), std::string::npos) << message;
 }
 
+TEST(TaskErrorsMore, NamesThatWouldLeaveOrNestTheResultFoldersAreRefused) {
+  // A task's name names its result folders: "../../../../escape-test" made `pi2kcca run` write
+  // above the working folder and "a/b" nested folders (issue 27).
+  const std::string text = pi2kcca::preset_toml("scara-one-via");
+  const std::string rule = pi2kcca::kTaskNameRule;
+  const std::string too_long(101, 'a');
+  for (const std::string& bad : std::vector<std::string>{"../../../../escape-test", "a/b", "..",
+                                                         ".hidden", "", "my task", "tâche",
+                                                         "a:b", too_long}) {
+    SCOPED_TRACE(bad);
+    const std::string message =
+        error_of(edit(text, "name = \"scara-one-via\"", "name = \"" + bad + "\""));
+    // The file and line, the value and the rule.
+    EXPECT_NE(message.find("edited.toml:6: name \"" + bad +
+                           "\" is not a valid task name: expected " + rule),
+              std::string::npos)
+        << message;
+  }
+  EXPECT_FALSE(pi2kcca::is_valid_task_name(too_long));
+  for (const std::string& good :
+       std::vector<std::string>{"a", "my-task_2.v1", "A.b", std::string(100, 'z')}) {
+    EXPECT_TRUE(pi2kcca::is_valid_task_name(good)) << good;
+    EXPECT_EQ(Task::from_toml(edit(text, "name = \"scara-one-via\"", "name = \"" + good + "\""))
+                  .name(),
+              good);
+  }
+  // Every preset's name follows the rule (the shipped names must stay loadable).
+  for (const auto& name : pi2kcca::task_names()) EXPECT_TRUE(pi2kcca::is_valid_task_name(name));
+  // A file without a name is named after the file: the same rule applies, with the fix.
+  TempDir dir;
+  const std::string path = dir / "my task.toml";
+  write(path, edit(text, "name = \"scara-one-via\"\n", ""));
+  try {
+    Task::from_file(path);
+    ADD_FAILURE() << "no error";
+  } catch (const std::invalid_argument& error) {
+    const std::string message = error.what();
+    EXPECT_NE(message.find("its file's name gives \"my task\", which is not a valid task name"),
+              std::string::npos)
+        << message;
+    EXPECT_NE(message.find("add a name = "), std::string::npos) << message;
+  }
+}
+
 // --- Regressions found by fuzzing (fuzz/fuzz_task.py) ----------------------------------------
 
 TEST(TaskErrorsMore, TasksTooBigToBuildInSecondsAreRefused) {

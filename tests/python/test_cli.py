@@ -186,3 +186,26 @@ def test_run_max_rollouts_is_a_budget_and_until_success_stops_at_the_first_succe
     assert out.returncode == 2
     assert one_line_error(out) == ("pi2kcca: error: --max-rollouts 9 is less than one "
                                    "iteration's 10 roll-outs (n_rollouts)\n")
+
+
+@pytest.mark.parametrize("name", ["../../../../escape-test", "a/b"])
+def test_a_task_name_cannot_leave_or_nest_the_output_folder(tmp_path, monkeypatch, capsys,
+                                                            name):
+    # `pi2kcca run task.toml` wrote ../escape-test-pi2/ above the working folder, and "a/b"
+    # nested folders (issue 27): the name is refused when the file is read, and nothing is
+    # written anywhere.
+    from pi2kcca import cli
+
+    work = tmp_path / "deep" / "er" / "still" / "work"
+    work.mkdir(parents=True)
+    monkeypatch.chdir(work)
+    path = work / "task.toml"
+    path.write_text(pi2kcca.preset_toml("scara-one-via").replace(
+        'name = "scara-one-via"', f'name = "{name}"'))
+    assert cli.main(["run", str(path), "--iterations", "1", "--no-figures"]) == 2
+    assert capsys.readouterr().err == (
+        f'pi2kcca: error: {path}:6: name "{name}" is not a valid task name: expected 1 to 100 '
+        "characters, each a letter (a-z, A-Z), a digit, '-', '_' or '.', not starting with "
+        "'.'\n")
+    assert sorted(p.name for p in tmp_path.rglob("*")) == sorted(
+        ["deep", "er", "still", "work", "task.toml"])

@@ -257,7 +257,12 @@ Task Task::from_file(const std::string& path) {
   const std::filesystem::path p(path);
   const std::string folder = p.has_parent_path() ? p.parent_path().string() : ".";
   TaskConfig config = parse_task_toml(text, folder, path);
-  if (config.name.empty()) config.name = p.stem().string();
+  if (config.name.empty()) {
+    config.name = p.stem().string();
+    require(is_valid_task_name(config.name), path, ": the task has no 'name', and its file's name ",
+            "gives \"", config.name, "\", which is not a valid task name (expected ",
+            kTaskNameRule, "); add a name = \"...\" line to the file");
+  }
   return Task(config, text);
 }
 

@@ -242,6 +242,17 @@ Eigen::Matrix3d rotation_from_rpy(const Eigen::Vector3d& rpy) {
 
 }  // namespace
 
+bool is_valid_task_name(const std::string& name) {
+  if (name.empty() || name.size() > static_cast<size_t>(kMaxTaskNameLength) || name[0] == '.')
+    return false;
+  // ASCII only, not std::isalnum: that depends on the locale, and a name must mean the same
+  // folder on every machine.
+  return std::all_of(name.begin(), name.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
+           c == '-' || c == '_' || c == '.';
+  });
+}
+
 std::string cost_space_name(CostSpace space) {
   return space == CostSpace::kTask ? "task" : "joint";
 }
@@ -289,6 +300,11 @@ TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir,
                      "start", "end", "via", "cost", "success", "demonstration", "dmp",
                      "learning"});
   config.name = top.optional_string("name").value_or("");
+  // The name names the folders results go to: "../x" or "a/b" would write outside or below
+  // them (issue 27), so it is checked here, once, for both languages.
+  if (top.has("name") && !is_valid_task_name(config.name))
+    top.fail_at(top.node("name"), "name \"", config.name, "\" is not a valid task name: ",
+                "expected ", kTaskNameRule);
   config.description = top.optional_string("description").value_or("");
   if (config.description.find('\n') != std::string::npos)
     top.fail_at(top.node("description"), "description must be one line");

@@ -383,6 +383,17 @@ def task_file_cases(corpus: Corpus) -> None:
         ("description-two-lines", set_key(one, "", "description", '"one\\ntwo"'),
          ("description", "one line")),
         ("name-is-a-number", set_key(one, "", "name", "5"), ("name", "must be a string")),
+        # Names that would leave or nest the result folders (issue 27), or are not folder names.
+        ("name-escapes", set_key(one, "", "name", '"../../../../escape-test"'),
+         ("../../../../escape-test", "not a valid task name", "1 to 100 characters")),
+        ("name-nests", set_key(one, "", "name", '"a/b"'), ('"a/b"', "not a valid task name")),
+        ("name-dot-dot", set_key(one, "", "name", '".."'), ('".."', "not starting with '.'")),
+        ("name-hidden", set_key(one, "", "name", '".scara"'), ('".scara"', "not a valid")),
+        ("name-empty", set_key(one, "", "name", '""'), ('""', "1 to 100 characters")),
+        ("name-with-a-space", set_key(one, "", "name", '"my task"'), ('"my task"', "not a valid")),
+        ("name-backslash", set_key(one, "", "name", "'a\\b'"), ("not a valid task name",)),
+        ("name-101-characters", set_key(one, "", "name", '"' + "a" * 101 + '"'),
+         ("a" * 101, "1 to 100 characters")),
         ("cost-space-unknown", set_key(one, "cost", "space", '"cartesian"'),
          ("[cost] space", "cartesian")),
         ("task-weight-in-joint-space", set_key(one, "cost", "end_velocity", "1.0"),
@@ -404,6 +415,9 @@ def task_file_cases(corpus: Corpus) -> None:
     ]:
         bad(f"task-{name}", lambda folder, text=text: text, (SOURCE, *words),
             f"a task with {name.replace('-', ' ')}")
+    good("task-name-of-every-allowed-kind",
+         lambda folder: set_key(one, "", "name", '"My-task_2.v1"'),
+         "scara-one-via named My-task_2.v1 (letters, a digit, '-', '_', '.')")
 
     # The demonstration.
     def with_demo(lines: str, csv: str | bytes | None = None):

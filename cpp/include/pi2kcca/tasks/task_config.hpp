@@ -130,11 +130,23 @@ struct TaskConfig {
   double exploration = 1.0;
 };
 
+/// The longest task name (kTaskNameRule).
+constexpr int kMaxTaskNameLength = 100;
+/// The one rule for a task's name, which names folders of results (runs/NAME/...,
+/// results/run-NAME-ALGORITHM) and so must not leave or nest them: 1 to 100 characters, each an
+/// ASCII letter or digit, '-', '_' or '.', and not starting with '.' (no "..", no hidden folder).
+inline constexpr const char* kTaskNameRule =
+    "1 to 100 characters, each a letter (a-z, A-Z), a digit, '-', '_' or '.', not starting "
+    "with '.'";
+/// Whether `name` follows kTaskNameRule.
+bool is_valid_task_name(const std::string& name);
+
 /// Parses a task file's text. Relative paths in it (a URDF, a CSV) are resolved against
 /// `base_dir`; `source` names the text in error messages (a path, or e.g. "preset 'x'").
 /// Throws std::invalid_argument "<source>:<line>: ..." naming the key for a TOML syntax error, an
 /// unknown format or format_version, a missing, unknown (with the nearest allowed key) or
-/// wrongly typed key, or a bad value (including a task beyond the bounds above).
+/// wrongly typed key, or a bad value (including a task beyond the bounds above, or a `name`
+/// against kTaskNameRule).
 TaskConfig parse_task_toml(const std::string& text, const std::string& base_dir = ".",
                            const std::string& source = "task TOML");
 
