@@ -45,6 +45,10 @@ FORMATS = (".gif", ".mp4")
 VIEWS = ("auto", "top", "3d")
 DEFAULT_FPS = 20.0
 MAX_FPS = 50.0  # a GIF's frame delay is in 1/100 s, and browsers slow down delays under 20 ms
+# A GIF's frame delay is a 16-bit count of 1/100 s, at most 655.35 s: 1e-3 fps (1,000 s)
+# raised OverflowError in Pillow. 0.01 fps (a frame every 100 s) stays well inside, for MP4 too.
+MIN_FPS = 0.01
+FPS_RANGE = f"[{MIN_FPS:g}, {MAX_FPS:g}]"
 DEFAULT_SIZE = (640, 480)  # pixels; even, as H.264 needs
 DPI = 100
 
@@ -133,8 +137,8 @@ def _checked_fps(fps: Any) -> float:
         value = float(fps)
     except (TypeError, ValueError):
         raise ValueError(f"fps must be a number, got {fps!r}") from None
-    if not (0 < value <= MAX_FPS):  # also refuses NaN
-        raise ValueError(f"fps must be in (0, {MAX_FPS:g}] frames per second, got {fps!r}")
+    if not (MIN_FPS <= value <= MAX_FPS):  # also refuses NaN
+        raise ValueError(f"fps must be in {FPS_RANGE} frames per second, got {fps!r}")
     return value
 
 
@@ -182,7 +186,7 @@ def animate(task, trajectory: Any, path: str | os.PathLike, *, fps: float = DEFA
     """Draws the task's robot following ``trajectory`` (a Trajectory, or (N, D) joint
     positions on the task's grid) into ``path``, a .gif or an .mp4, written atomically.
 
-    fps: frames per second, in (0, 50]; a frame every 1/fps s of the movement, so it plays in
+    fps: frames per second, in [0.01, 50]; a frame every 1/fps s of the movement, so it plays in
     real time. view: "top" (x-y, from above), "3d", or "auto": top for a movement whose links
     all stay in one horizontal plane (the SCARA's), else 3-D. size: (width, height) pixels.
     """

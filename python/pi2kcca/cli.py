@@ -912,11 +912,11 @@ def _budgeted_iterations(iterations: int | None, max_rollouts: int | None, k: in
 
 
 def _fps(text: str) -> float:
-    from pi2kcca.animation import MAX_FPS
+    from pi2kcca.animation import FPS_RANGE, MAX_FPS, MIN_FPS
 
     value = _float(text)
-    if not (0 < value <= MAX_FPS):
-        raise argparse.ArgumentTypeError(f"expected frames per second in (0, {MAX_FPS:g}], "
+    if not (MIN_FPS <= value <= MAX_FPS):
+        raise argparse.ArgumentTypeError(f"expected frames per second in {FPS_RANGE}, "
                                          f"got '{text}'")
     return value
 

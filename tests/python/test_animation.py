@@ -221,7 +221,11 @@ def test_mp4_without_ffmpeg_says_what_to_install_and_gif_still_works(tmp_path):
     ({"path": "a.avi"}, ("unknown animation format '.avi' of a.avi: expected a file name "
                          "ending in .gif or .mp4")),
     ({"path": "animation"}, "unknown animation format '(no suffix)'"),
-    ({"fps": 0}, "fps must be in (0, 50] frames per second, got 0"),
+    ({"fps": 0}, "fps must be in [0.01, 50] frames per second, got 0"),
+    # A GIF's frame delay is 16 bits of 1/100 s: these raised OverflowError in Pillow.
+    ({"fps": 0.001}, "fps must be in [0.01, 50] frames per second, got 0.001"),
+    ({"fps": 1e-9}, "got 1e-09"),
+    ({"fps": 0.0099}, "got 0.0099"),
     ({"fps": -5}, "got -5"),
     ({"fps": float("nan")}, "got nan"),
     ({"fps": float("inf")}, "got inf"),
@@ -242,6 +246,15 @@ def test_bad_arguments_are_refused_by_name(scara, tmp_path, monkeypatch, kwargs,
         animation.animate(task, trajectory, **kwargs)
     assert message in str(error.value)
     assert not list(tmp_path.iterdir())
+
+
+def test_the_slowest_frame_rate_writes_a_gif_of_100_s_frames(scara, tmp_path):
+    # The lower bound is a frame rate a GIF can hold (issue 27: 0.001 fps raised OverflowError).
+    task, trajectory = scara
+    drawn = animation.animate(task, trajectory, tmp_path / "slow.gif", fps=animation.MIN_FPS)
+    frames, durations = gif_frames(drawn.path)
+    # 5 s at 0.01 fps: the start and the end, each shown for 100 s.
+    assert drawn.steps == (0, 500) and len(frames) == 2 and durations == [100_000, 100_000]
 
 
 @pytest.mark.parametrize("positions, times, message", [

@@ -680,6 +680,9 @@ def cli_other_cases(corpus: Corpus) -> None:
         ("tasks-list-with-a-name", ["tasks", "list", "scara-one-via"], ("scara-one-via",)),
         ("tasks-three-arguments", ["tasks", "show", "a", "b"], ("b",)),
         ("status-json-with-a-value", ["status", "--json=yes"], ("--json",)),
+        # A GIF's frame delay is 16 bits of 1/100 s: these raised OverflowError (issue 27).
+        ("animate-fps-0.001", ["animate", "run", "--fps", "0.001"], ("--fps", "[0.01, 50]")),
+        ("animate-fps-1e-9", ["animate", "run", "--fps", "1e-9"], ("--fps", "'1e-9'")),
     ]:
         corpus.cli(cls, f"cli-{name}", argv, words)
 
