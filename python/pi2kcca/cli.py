@@ -1056,14 +1056,14 @@ def _tasks(args: argparse.Namespace, argv: list[str]) -> int:
 def _status(args: argparse.Namespace, argv: list[str]) -> int:
     """Which runs of an output folder are finished and which are missing; exit status 0 if
     everything is written, 1 if not (so a script can test it)."""
-    from pi2kcca.output import describe_status, output_status
+    from pi2kcca.output import describe_status, is_finished, output_status
 
     status = output_status(args.directory)
     if args.json:
         print(json.dumps(status, indent=1))
     else:
         print(describe_status(status))
-    return 0 if status["complete"] and status["final_state"] == "complete" else 1
+    return 0 if is_finished(status) else 1
 
 
 def _incomplete(directory: str) -> int | None:

@@ -39,7 +39,9 @@ def check_output_dir(output: Path) -> None:
 # leaves finished runs, at most some temporary files beside them, and nothing half-written
 # under a real name. plan.json, written before the first run, names every run of the
 # experiment or sweep, so that ``output_status`` can tell which are finished and which are
-# missing; results.json (sweep.json for a sweep) is written last, once everything else is.
+# missing; results.json (sweep.json for a sweep) is written once every run is, before the
+# files drawn from it (report.write_all: a failure never leaves a report without its results),
+# and report.md (sweep.md) last.
 
 PLAN_FILE = "plan.json"
 PLAN_FORMAT = "pi2kcca.plan"
@@ -271,10 +273,14 @@ def output_status(output: str | os.PathLike) -> dict[str, Any]:
     except (OSError, ValueError):
         state = "unreadable"
     complete = len(groups["finished"]) == len(plan["runs"])
+    # The report is drawn after the results (report.write_all): a writer killed in between
+    # leaves the results without it, which `pi2kcca report DIR` completes.
+    report_name = "report.md" if plan["kind"] == "reproduce" else "sweep.md"
     return {"output": str(output), "kind": plan["kind"], "command": plan.get("command"),
             "resume_command": resume_command(plan.get("command"), output),
             "planned": len(plan["runs"]), **groups, "complete": complete,
-            "final_file": final_name, "final_state": state,
+            "final_file": final_name, "final_state": state, "report_file": report_name,
+            "report_written": (output / report_name).is_file(),
             "temporary_files": [str(p.relative_to(output).as_posix())
                                 for p in temporary_files(output)]}
 
@@ -312,4 +318,14 @@ def describe_status(status: dict[str, Any], limit: int = 20) -> str:
     if not status["complete"] or status["final_state"] != "complete":
         lines.append("to finish: " + (status["resume_command"] or
                                       "the same command again, with --resume"))
+    elif not status["report_written"]:
+        lines.append(f"{status['report_file']}: not written yet")
+        lines.append(f"to finish: pi2kcca report {shlex.quote(status['output'])}")
     return "\n".join(lines)
+
+
+def is_finished(status: dict[str, Any]) -> bool:
+    """Whether an output folder (its ``output_status``) holds everything: every run, the
+    results and the report."""
+    return status["complete"] and status["final_state"] == "complete" and \
+        status["report_written"]

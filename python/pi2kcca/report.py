@@ -853,19 +853,24 @@ def write_report(results: dict[str, Any], output: str | os.PathLike,
 
 def write_all(results: dict[str, Any], output: str | os.PathLike, command: str | None = None,
               workers: int = 1, started: float | None = None) -> dict[str, list[Path]]:
-    """The figures (drawn by up to ``workers`` processes while this one writes the CSVs and the
-    learned policies), then report.md and results.json: results.json is written last, so that
-    once it is there, so is everything else (a writer killed on the way leaves no
-    results.json; ``output.output_status`` then says what is left to do). With ``started``
-    (``time.perf_counter()`` when the command began), ``execution.wall_time_s``, which both
-    files show, is set to the time from then until they are written."""
-    with drawing_figures(results, output, workers) as figures:
-        out = {"csv": write_csv(results, output), "learned": write_learned(results, output)}
-        out["figures"] = figures()
+    """results.json first, then what is drawn from it: the figures (drawn by up to ``workers``
+    processes while this one writes the CSVs and the learned policies), and report.md last.
+
+    results.json comes first so that a failure never leaves a report, CSVs or figures without
+    the numbers they show (issue 27: with results.json unwritable, reproduce left all the rest
+    behind); once report.md is there, so is everything else. A writer killed between the two
+    leaves results.json without the report: ``pi2kcca report DIR`` draws the rest from it (and
+    ``output.output_status`` says so). With ``started`` (``time.perf_counter()`` when the
+    command began), ``execution.wall_time_s``, which both files show, is set to the time from
+    then until results.json is written (the runs and their summary, not the figures)."""
     if started is not None:
         results.setdefault("execution", {})["wall_time_s"] = time.perf_counter() - started
+    out = {"results": [write_results(results, output)]}
+    with drawing_figures(results, output, workers) as figures:
+        out["csv"] = write_csv(results, output)
+        out["learned"] = write_learned(results, output)
+        out["figures"] = figures()
     out["report"] = [write_report(results, output, command)]
-    out["results"] = [write_results(results, output)]
     return out
 
 

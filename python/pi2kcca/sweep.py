@@ -521,7 +521,8 @@ def load_sweep_results(path: str | os.PathLike) -> dict[str, Any]:
 def write_sweep(results: dict[str, Any], output: str | os.PathLike,
                 command: str | None = None) -> tuple[Path, Path]:
     output = Path(output)
-    # sweep.json last: once it is there, so is everything else (output.output_status).
-    write_text_atomic(output / "sweep.md", sweep_markdown(results, command))
+    # sweep.json first: a failure never leaves sweep.md without the numbers it shows (as
+    # report.write_all); `pi2kcca report DIR` redraws sweep.md from it.
     write_json_atomic(output / "sweep.json", results, indent=1)
+    write_text_atomic(output / "sweep.md", sweep_markdown(results, command))
     return output / "sweep.json", output / "sweep.md"

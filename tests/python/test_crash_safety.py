@@ -134,7 +134,10 @@ def check_killed_folder(output: Path, events: list[dict], total: int, final_file
     # The command line reads the folder too and names every missing run.
     out = cli("status", str(output))
     complete = status["complete"] and status["final_state"] == "complete"
-    assert out.returncode == (0 if complete else 1), out.stderr
+    # results.json comes before the report drawn from it: a kill in between leaves no report.
+    assert out.returncode == (0 if complete and status["report_written"] else 1), out.stderr
+    if complete and not status["report_written"]:
+        assert f"to finish: pi2kcca report {output}" in out.stdout
     for run in status["missing"]:
         assert run["key"] in out.stdout
     if status["final_state"] != "complete":

@@ -634,3 +634,30 @@ def test_until_success_ends_a_run_at_the_first_iteration_that_meets_the_toleranc
     assert short["success"]["first_iteration"] == first and short["success"]["at_end"]
     assert short["success"]["rollouts_to_success"] == full["success"]["rollouts_to_success"]
     assert "stopped_at_success" not in full
+
+
+def test_results_json_comes_first_so_a_failure_leaves_no_report_without_it(tmp_path):
+    # With results.json unwritable (here a folder in its place), reproduce wrote report.md,
+    # the CSVs and the figures and then failed, leaving a report of numbers stored nowhere
+    # (issue 27). results.json is written first now: nothing is drawn after it fails.
+    output = tmp_path / "out"
+    (output / "results.json").mkdir(parents=True)
+    out = reproduce("--tasks", "scara-one-via", "--algorithms", "pi2", "--repeats", "1",
+                    "--iterations", "2", "--output", str(output), "-q")
+    assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
+    assert "results.json" in out.stderr and "Traceback" not in out.stderr
+    left = sorted(p.relative_to(output).as_posix() for p in output.rglob("*")
+                  if p.is_file() and "runs" not in p.parts)
+    assert left == [".pi2kcca.lock", "plan.json"], left  # no report, CSV, figure or policy
+    assert not (output / "figures").exists() or not any((output / "figures").iterdir())
+    # A writer stopped between the results and the report: status says how to finish.
+    (output / "results.json").rmdir()
+    assert reproduce("--tasks", "scara-one-via", "--algorithms", "pi2", "--repeats", "1",
+                     "--iterations", "2", "--output", str(output), "--resume",
+                     "-q").returncode == 0
+    (output / "report.md").unlink()
+    status = subprocess.run([sys.executable, "-m", "pi2kcca", "status", str(output)],
+                            capture_output=True, text=True, timeout=120)
+    assert status.returncode == 1, status.stdout
+    assert "report.md: not written yet" in status.stdout
+    assert f"to finish: pi2kcca report {output}" in status.stdout
