@@ -439,8 +439,15 @@ void bind_pi2(py::module_& m) {
           },
           "s, the step size the next ask() explores with (roll-outs from N(0, s Sigma_d)); 1 "
           "unless step_size_control is on.")
-      .def_property_readonly("mean", state_array([](const Optimizer& o) { return o.mean(); }),
-                             "Mean weights (D, M).")
+      // Read-only copies (issue 27): `optimizer.mean[0, 0] = 1e9` changed a copy and nothing
+      // else; now it raises numpy's "assignment destination is read-only".
+      .def_property_readonly(
+          "mean",
+          [](SharedOptimizer& o) {
+            return read_only(to_numpy(locked(o, [](Optimizer& opt) { return opt.mean(); })));
+          },
+          "Mean weights (D, M): a read-only copy (the optimiser changes only through tell() "
+          "and step()).")
       .def_property_readonly(
           "covariances",
           [](SharedOptimizer& o) {
@@ -454,9 +461,9 @@ void bind_pi2(py::module_& m) {
             for (int d = 0; d < dofs; ++d)
               Eigen::Map<RowMatrixXd>(out.mutable_data() + d * basis * basis, basis, basis) =
                   sigma[d];
-            return out;
+            return read_only(out);
           },
-          "Exploration covariance per joint (D, M, M).")
+          "Exploration covariance per joint (D, M, M): a read-only copy.")
       .def_property_readonly("samples",
                              state_batch([](const Optimizer& o) { return o.samples(); }))
       .def_property_readonly("noise", state_batch([](const Optimizer& o) { return o.noise(); }),

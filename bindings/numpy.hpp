@@ -44,6 +44,13 @@ py::array_t<double> to_numpy(const Eigen::MatrixBase<Derived>& m) {
     return out;
   }
 }
+/// `array` marked read-only (numpy's flags.writeable = False): for a copy of state that
+/// Python must not take for a view it can write through.
+inline py::array_t<double> read_only(py::array_t<double> array) {
+  array.attr("flags").attr("writeable") = false;
+  return array;
+}
+
 /// Eq. (17)'s parts as a dict (acceleration, forcing, via, end, total); in bind_cost.cpp.
 py::dict to_dict(const CostBreakdown& breakdown);
 

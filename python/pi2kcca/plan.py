@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -230,6 +231,29 @@ class ExperimentPlan:
         return to_jsonable(out)
 
 
+def _names(values: Any, what: str, expected: str, empty_ok: bool = False) -> list[str] | None:
+    """A list of names from what make_plan was given: None stays None (the default); one str
+    (or path) is a list of one. A str was iterated character by character ("unknown task
+    's'"), and an empty list silently meant every preset (issue 27)."""
+    if values is None:
+        return None
+    if isinstance(values, (str, os.PathLike)):
+        return [os.fspath(values)]
+    try:
+        out = list(values)
+    except TypeError:
+        raise ExperimentError(f"{what} must be a list of {expected}, got "
+                              f"{type(values).__name__} {values!r}") from None
+    for value in out:
+        if not isinstance(value, (str, os.PathLike)):
+            raise ExperimentError(f"{what} must be a list of {expected}, but it holds "
+                                  f"{type(value).__name__} {value!r}")
+    if not out and not empty_ok:
+        raise ExperimentError(f"{what} is empty: give at least one of the {expected}, or None "
+                              f"for the default")
+    return [os.fspath(v) for v in out]
+
+
 def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | None = None,
               repeats: int | None = None, iterations: int | None = None, seed: int = 0,
               options: dict[str, Any] | None = None,
@@ -238,8 +262,13 @@ def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | No
     """The plan of an experiment. Defaults: every preset, the four algorithms, each task's own
     repeats and iterations (the paper's 20 and 80), the paper's figure iterations, no
     baselines (``baselines``: some of BASELINES, run with the plan's exploration and
-    n_rollouts only)."""
-    sources = [resolve_task(t) for t in (tasks or default_tasks())]
+    n_rollouts only). A single name (a str, or a path for a task file) means that one; an
+    empty list is an error (it does not mean the default)."""
+    tasks = _names(tasks, "tasks", "task names or task files")
+    algorithms = _names(algorithms, "algorithms", f"algorithm names ({', '.join(ALGORITHMS)})")
+    baselines = _names(baselines, "baselines", f"baseline names ({', '.join(BASELINES)})",
+                       empty_ok=True)
+    sources = [resolve_task(t) for t in (tasks if tasks is not None else default_tasks())]
     names = [s.name for s in sources]
     duplicates = sorted({n for n in names if names.count(n) > 1})
     if duplicates:

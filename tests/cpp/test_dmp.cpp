@@ -7,9 +7,12 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <optional>
 #include <string>
 #include <tuple>
+#include <utility>
+#include <vector>
 
 #include "pi2kcca/pi2kcca.hpp"
 
@@ -334,6 +337,41 @@ TEST(DmpRollout, HugeBatchesAreRefusedBeforeAllocating) {
   }
   EXPECT_LE(pi2kcca::max_workspace_bytes(), 16.0 * 1024 * 1024 * 1024);
   EXPECT_EQ(pi2kcca::DmpRollout(dmp, grid, 100).batch_size(), 100);
+}
+
+// Before any run the buffers hold zeros, which read like a movement standing at the goal
+// (issue 27: DmpRollout(...).positions returned them): reading them then is an error, and after
+// a run (of either kind) it is not.
+TEST(DmpRollout, ReadingTheBuffersBeforeAnyRunIsAnError) {
+  const pi2kcca::TimeGrid grid(1.0, 0.01);
+  const pi2kcca::Dmp dmp(vec({0.1, -0.2}), vec({0.7, 1.2}), 1.0);
+  pi2kcca::DmpRollout roller(dmp, grid, 2);
+  EXPECT_FALSE(roller.has_run());
+  for (const auto& [name, read] :
+       std::vector<std::pair<std::string, std::function<void()>>>{
+           {"positions", [&] { roller.positions(); }},
+           {"velocities", [&] { roller.velocities(); }},
+           {"accelerations", [&] { roller.accelerations(); }},
+           {"forcing", [&] { roller.forcing(); }}}) {
+    try {
+      read();
+      ADD_FAILURE() << name;
+    } catch (const std::logic_error& e) {
+      EXPECT_EQ(std::string(e.what()), "DmpRollout." + name +
+                                           " before any roll-out: call run(weights) (or "
+                                           "run_time_varying) first; until then the buffers "
+                                           "hold only zeros");
+    }
+  }
+  // A refused run is no run.
+  EXPECT_THROW(roller.run(Eigen::MatrixXd::Zero(dmp.n_basis(), 5)), std::invalid_argument);
+  EXPECT_FALSE(roller.has_run());
+  roller.run(Eigen::MatrixXd::Zero(dmp.n_basis(), 4));
+  EXPECT_TRUE(roller.has_run());
+  EXPECT_DOUBLE_EQ(roller.positions()(0, 0), 0.1);  // the start, y0
+  pi2kcca::DmpRollout varying(dmp, grid, 1);
+  varying.run_time_varying(Eigen::MatrixXd::Zero(dmp.n_basis(), 2 * grid.n_steps()));
+  EXPECT_DOUBLE_EQ(varying.positions()(0, 1), -0.2);
 }
 
 // Bad input found by tests/python/bad_inputs (issue 16's census): each is refused with a message

@@ -8,6 +8,7 @@ import json
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -282,3 +283,55 @@ def test_a_large_task_is_announced_before_it_runs(tmp_path):
     written = sum((tmp_path / "run" / f).stat().st_size
                   for f in ("trajectory.csv", "trajectory.json"))
     assert 0.8 < written / 76e6 < 1.25, written
+
+
+# --- Issue 27: the Python API's quiet surprises -------------------------------------------------
+
+
+def test_a_rollouts_buffers_before_any_run_are_an_error():
+    # DmpRollout(...).positions before run() returned zeros, which read like a roll-out that
+    # stands at the goal.
+    task = pi2kcca.load_task("scara-one-via")
+    rollout = pi2kcca.DmpRollout(task.dmp, task.grid, 2)
+    for name in ("positions", "velocities", "accelerations", "forcing"):
+        with pytest.raises(RuntimeError, match=rf"DmpRollout\.{name} before any roll-out: call "
+                                               r"run\(weights\)"):
+            getattr(rollout, name)
+    rollout.run(np.stack([task.dmp.weights] * 2))
+    np.testing.assert_array_equal(rollout.positions[0], task.dmp.rollout(task.grid).positions)
+
+
+def test_an_optimisers_mean_and_covariances_are_read_only():
+    # optimizer.mean[0, 0] = 1e9 changed a copy and nothing else, without a word.
+    task = pi2kcca.load_task("scara-one-via")
+    optimizer = pi2kcca.Optimizer(task.dmp, task.cost, algorithm="pi2_cma")
+    before = optimizer.mean.copy()
+    for array in (optimizer.mean, optimizer.covariances):
+        assert not array.flags.writeable
+        with pytest.raises(ValueError, match="read-only"):
+            array[0, 0] = 1e9
+    np.testing.assert_array_equal(optimizer.mean, before)
+    optimizer.step()  # the optimiser itself still changes them
+    assert not np.array_equal(optimizer.mean, before)
+
+
+def test_make_plan_takes_one_task_by_name_and_refuses_an_empty_list():
+    from pi2kcca.errors import ExperimentError
+    from pi2kcca.plan import make_plan
+
+    # A str was iterated letter by letter ("unknown task 's'"); [] planned all six presets.
+    plan = make_plan(tasks="scara-one-via", algorithms="pi2", repeats=1, iterations=1)
+    assert [s.name for s in plan.tasks] == ["scara-one-via"] and plan.algorithms == ["pi2"]
+    assert [s.name for s in make_plan(tasks=[Path(pi2kcca.__file__).parent / "data" / "tasks" /
+                                             "scara-one-via.toml"], repeats=1).tasks] == \
+        ["scara-one-via"]
+    for kwargs, message in [
+            ({"tasks": []}, "tasks is empty: give at least one of the task names or task files, "
+                            "or None for the default"),
+            ({"algorithms": []}, "algorithms is empty"),
+            ({"tasks": 5}, "tasks must be a list of task names or task files, got int 5"),
+            ({"tasks": ["scara-one-via", 3]}, "but it holds int 3")]:
+        with pytest.raises(ExperimentError) as error:
+            make_plan(**kwargs)
+        assert message in str(error.value)
+    assert make_plan(tasks=["scara-one-via"], baselines=[], repeats=1).baselines == []

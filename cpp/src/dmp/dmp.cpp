@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 #include <type_traits>
 
 namespace pi2kcca {
@@ -393,6 +395,13 @@ void DmpRollout::run(const Eigen::Ref<const Eigen::MatrixXd>& weights) {
   integrate(c, n_steps(), n_basis(), columns, basis_.data(), scaled_weights_.data(), goal_.data(),
             e0_.data(), y_.data(), yd_.data(), ydd_.data(), af_.data(), state_e_.data(),
             state_v_.data());
+  has_run_ = true;
+}
+
+void DmpRollout::fail_before_run(const char* name) {
+  throw std::logic_error(std::string("DmpRollout.") + name +
+                         " before any roll-out: call run(weights) (or run_time_varying) first; "
+                         "until then the buffers hold only zeros");
 }
 
 void DmpRollout::run_time_varying(const Eigen::Ref<const Eigen::MatrixXd>& weights) {
@@ -410,6 +419,7 @@ void DmpRollout::run_time_varying(const Eigen::Ref<const Eigen::MatrixXd>& weigh
                            hold0_[1],  hold1_[0],  hold1_[1],  stiffness_, damping_};
   integrate(c, steps, M, columns, basis_.data(), nullptr, goal_.data(), e0_.data(),
             y_.data(), yd_.data(), ydd_.data(), af_.data(), state_e_.data(), state_v_.data());
+  has_run_ = true;
 }
 
 }  // namespace pi2kcca

@@ -229,6 +229,13 @@ def dmp_api_cases(corpus: Corpus) -> None:
         ("fit_dmp(a Dmp)", lambda: pi2kcca.fit_dmp(dmp), ("demonstration",)),
     ]:
         corpus.api(cls, name, lambda folder, c=call: c(), name, words)
+    # Issue 27: a roll-out's buffers before any run held zeros, which read like a movement.
+    for attribute in ("positions", "velocities", "accelerations", "forcing"):
+        corpus.api(cls, f"DmpRollout.{attribute} before run()",
+                   lambda folder, a=attribute: getattr(pi2kcca.DmpRollout(dmp, FX.grid, 4), a),
+                   f"DmpRollout(...).{attribute} before run()",
+                   (f"DmpRollout.{attribute} before any roll-out", "run(weights)"),
+                   errors=(RuntimeError,))
     for name, make, words in [
         ("Dmp.load(missing)", lambda f: pi2kcca.Dmp.load(f / "missing.json"), ("missing.json",)),
         ("Dmp.load(directory)", lambda f: pi2kcca.Dmp.load(f), ("directory",)),
@@ -515,6 +522,10 @@ def optimizer_api_cases(corpus: Corpus) -> None:
         ("external(weights text)", lambda: pi2kcca.Optimizer.external("w", FX.basis),
          ("initial_weights",)),
         ("tell before ask", lambda: external().tell(np.zeros(4)), ("ask",)),
+        # Issue 27: these changed a copy and nothing else, without a word.
+        ("mean[0, 0] = 1e9", lambda: external().mean.__setitem__((0, 0), 1e9), ("read-only",)),
+        ("covariances[0] = 0", lambda: external().covariances.__setitem__(0, 0.0),
+         ("read-only",)),
         ("tell twice", lambda: _twice(asked(), "tell", np.zeros(4)), ("ask",)),
         ("tell(3 costs for 4 roll-outs)", lambda: asked().tell(np.zeros(3)), ("costs",)),
         ("tell(costs of 100 steps)", lambda: asked().tell(np.zeros((4, 100))), ("costs",)),

@@ -121,16 +121,28 @@ class DmpRollout {
   int n_steps() const { return static_cast<int>(basis_.rows()); }
   const TimeGrid& grid() const { return grid_; }
 
-  const RowMatrixXd& positions() const { return y_; }
-  const RowMatrixXd& velocities() const { return yd_; }
-  const RowMatrixXd& accelerations() const { return ydd_; }
-  const RowMatrixXd& forcing() const { return af_; }
+  /// Whether run() or run_time_varying() has integrated weights yet.
+  bool has_run() const { return has_run_; }
+  /// The buffers of the last run (N x (K D)). Before the first run they hold nothing but
+  /// zeros, which read like a roll-out standing at the goal: std::logic_error then
+  /// (RuntimeError in Python), naming what to call.
+  const RowMatrixXd& positions() const { return after_run(y_, "positions"); }
+  const RowMatrixXd& velocities() const { return after_run(yd_, "velocities"); }
+  const RowMatrixXd& accelerations() const { return after_run(ydd_, "accelerations"); }
+  const RowMatrixXd& forcing() const { return after_run(af_, "forcing"); }
   /// The DMP's basis matrix on this grid (N x M), see Dmp::basis_matrix.
   const RowMatrixXd& basis_matrix() const { return basis_; }
 
  private:
+  const RowMatrixXd& after_run(const RowMatrixXd& buffer, const char* name) const {
+    if (!has_run_) fail_before_run(name);
+    return buffer;
+  }
+  [[noreturn]] static void fail_before_run(const char* name);
+
   TimeGrid grid_;
   int batch_size_, n_dofs_;
+  bool has_run_ = false;
   RowMatrixXd basis_;                 // N x M
   Eigen::RowVectorXd goal_, e0_;      // (K D): goal and start error y0 - g per column
   Eigen::RowVectorXd force_scale_;    // (K D): (g - y0) / tau^2 per column
