@@ -651,7 +651,15 @@ def _sweep(args: argparse.Namespace, argv: list[str]) -> int:
     from pi2kcca.output import check_output_dir, output_lock
 
     out = _Output(args)
-    sweep = sweeps.load_sweep(args.sweep)
+
+    def on_check(configurations: int, tasks: int, algorithms: int) -> None:
+        # A large sweep says what it does from the start (a 1000 x 1000 grid was silent).
+        if configurations * tasks * algorithms >= sweeps.LONG_CHECK:
+            out.note(f"pi2kcca sweep: checking {_plural(configurations, 'configuration')} "
+                     f"on {_plural(tasks, 'task')} x {_plural(algorithms, 'algorithm')} "
+                     f"(about {configurations * tasks * algorithms * 0.002:.0f} s)")
+
+    sweep = sweeps.load_sweep(args.sweep, on_check)
     output = Path(args.output or f"results/sweep-{sweep.name}")
     check_output_dir(output)
     with output_lock(output):
@@ -666,6 +674,8 @@ def _sweep_into(args: argparse.Namespace, argv: list[str], out: _Output, sweep,
 
     command = "pi2kcca " + " ".join(shlex.quote(a) for a in argv)
     n_runs = len(sweep.configurations) * len(sweep.tasks) * len(sweep.algorithms) * sweep.seeds
+    if n_runs >= sweeps.LONG_CHECK:
+        out.note(f"pi2kcca sweep {sweep.name}: planning {_plural(n_runs, 'run')} -> {output}")
     executor = _executor(args, n_runs)
     started = time.perf_counter()
     bar = None

@@ -40,6 +40,15 @@ RESULTS_FORMAT = "pi2kcca.sweep-results"
 # fits tasks whose default exploration differs (the tuning protocol's form).
 EXPLORATION_SCALE = "exploration_scale"
 
+# At most this many configurations (grid points, or random samples): a 1000 x 1000 grid was
+# 1,000,000 configurations, checked and planned for minutes without a word (issue 27). Like
+# the bounds of task files, the cap keeps a mistake from becoming an endless wait: checking
+# 1,000 configurations on the six presets and four algorithms takes about 40 s.
+MAX_CONFIGURATIONS = 1_000
+# From this many option checks (configurations x tasks x algorithms, ~1.6 ms each here) a
+# sweep's reading takes long enough to say what it is doing (load_sweep's on_check).
+LONG_CHECK = 1_000
+
 _TOP_KEYS = {"format", "format_version", "name", "description", "search", "tasks",
              "algorithms", "seeds", "base_seed", "iterations", "samples", "sample_seed",
              "fixed", "grid", "random"}
@@ -141,7 +150,9 @@ def sweep_path(name_or_path: str) -> Path:
     return Path(__file__).with_name("data") / "sweeps" / f"{name_or_path}.toml"
 
 
-def load_sweep(name_or_path: str) -> Sweep:
+def load_sweep(name_or_path: str, on_check: Callable[[int, int, int], None] | None = None
+               ) -> Sweep:
+    """A sweep file or a shipped sweep's name, parsed and checked (``parse_sweep``)."""
     path = sweep_path(name_or_path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -151,7 +162,7 @@ def load_sweep(name_or_path: str) -> Sweep:
                          f"(shipped sweeps: {shipped})") from None
     except UnicodeDecodeError:
         raise SweepError(f"cannot read the sweep file {path}: not UTF-8 text") from None
-    return parse_sweep(text, str(path), path.resolve().parent)
+    return parse_sweep(text, str(path), path.resolve().parent, on_check)
 
 
 def _toml_loads(text: str) -> dict[str, Any]:
@@ -166,11 +177,14 @@ def _toml_loads(text: str) -> dict[str, Any]:
                          line=int(line.group(1)) if line else None) from None
 
 
-def parse_sweep(text: str, origin: str = "<sweep>", base_dir: Path | None = None) -> Sweep:
+def parse_sweep(text: str, origin: str = "<sweep>", base_dir: Path | None = None,
+                on_check: Callable[[int, int, int], None] | None = None) -> Sweep:
     """A Sweep from TOML text; SweepError (one line, prefixed by ``origin``) for any mistake.
-    Task file paths are relative to ``base_dir`` (the sweep file's folder)."""
+    Task file paths are relative to ``base_dir`` (the sweep file's folder). on_check(
+    configurations, tasks, algorithms) is called before every configuration is checked on
+    every task and algorithm (the long part of a large sweep)."""
     try:
-        return _parse(text, origin, base_dir or Path.cwd())
+        return _parse(text, origin, base_dir or Path.cwd(), on_check)
     except SweepError as error:
         line = error.line or (_line_of(text, error.table, error.key) if error.key else None)
         where = f"{origin}:{line}" if line else origin
@@ -185,7 +199,7 @@ def _kind(value: Any, kind, key: str, what: str):
     return value
 
 
-def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
+def _parse(text: str, origin: str, base_dir: Path, on_check=None) -> Sweep:
     data = _toml_loads(text)
     if data.get("format") == "pi2kcca.task":
         # The keys of a task would be "unknown" here; the file's kind is what is wrong.
@@ -263,6 +277,13 @@ def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
     if search == "grid":
         axes = _grid_axes(_kind(data.get("grid", {}), dict, "grid",
                                 "a table of option = [values]"), check_name)
+        points = math.prod(len(values) for values in axes.values())
+        if points > MAX_CONFIGURATIONS:
+            sizes = " x ".join(f"{len(v)} {name}" for name, v in axes.items())
+            raise SweepError(f"[grid] has {points:,} points ({sizes}), more than the "
+                             f"{MAX_CONFIGURATIONS:,} configurations a sweep may have; "
+                             "use fewer values, or search = \"random\" with samples",
+                             next(iter(axes)), "grid")
         configs = [dict(zip(axes, values)) for values in itertools.product(*axes.values())]
     else:
         configs = _random_configs(_kind(data.get("random", {}), dict, "random",
@@ -289,6 +310,8 @@ def _parse(text: str, origin: str, base_dir: Path) -> Sweep:
                   configurations, origin, data)
     # Every configuration is checked once here, in the parent: a bad value is one clear
     # error before anything runs, not a failure of every run that uses it.
+    if on_check:
+        on_check(len(configurations), len(sources), len(algorithms))
     for config in configurations:
         for source in sources:
             task = task_of(source)
@@ -325,8 +348,9 @@ def _grid_axes(grid: dict[str, Any], check_name) -> dict[str, list[Any]]:
 
 def _random_configs(spaces: dict[str, Any], data: dict[str, Any], check_name):
     samples = _kind(data.get("samples", 10), int, "samples", "a whole number >= 1")
-    if samples < 1:
-        raise SweepError(f"'samples' must be >= 1, got {samples}", "samples")
+    if not 1 <= samples <= MAX_CONFIGURATIONS:
+        raise SweepError(f"'samples' must be in [1, {MAX_CONFIGURATIONS:,}] (the "
+                         f"configurations a sweep may have), got {samples:,}", "samples")
     sample_seed = _kind(data.get("sample_seed", 0), int, "sample_seed", "a whole number >= 0")
     if sample_seed < 0:
         raise SweepError(f"'sample_seed' must be >= 0, got {sample_seed}", "sample_seed")

@@ -9,6 +9,7 @@ comparisons are exact (==), since a run depends only on its RunSpec.
 import json
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -239,3 +240,46 @@ def test_cli_sweep_errors_are_one_line(tmp_path):
     out = run_cli(str(task))
     assert out.returncode == 2 and out.stderr.count("\n") == 1, out.stderr
     assert "my-task.toml:4: this is a task file" in out.stderr and "pi2kcca run" in out.stderr
+
+
+def test_a_huge_grid_is_refused_at_once_naming_the_cap_and_the_count(tmp_path):
+    # A 1000 x 1000 [grid] wrote and printed nothing for more than 120 s (issue 27): the
+    # number of configurations is capped, like the sizes of task files.
+    values = ", ".join(f"{0.1 + 0.001 * i:.3f}" for i in range(1000))
+    text = SMALL.replace("exploration_scale = [0.5, 2.0]",
+                         f"exploration_scale = [{values}]\nsharpness = [{values}]")
+    started = time.monotonic()
+    with pytest.raises(sweeps.SweepError) as error:
+        parse(text)
+    assert time.monotonic() - started < 10
+    assert str(error.value) == (
+        "test.toml:14: [grid] has 1,000,000 points (1000 exploration_scale x 1000 sharpness), "
+        "more than the 1,000 configurations a sweep may have; use fewer values, or search = "
+        "\"random\" with samples")
+    with pytest.raises(sweeps.SweepError, match=r"'samples' must be in \[1, 1,000\] \(the "
+                                                r"configurations a sweep may have\), got 1,001"):
+        parse(SMALL.replace("[grid]\nexploration_scale = [0.5, 2.0]",
+                            "[random]\nexploration_scale = { min = 0.5, max = 2.0 }")
+              .replace('name = "small"', 'name = "small"\nsearch = "random"\nsamples = 1001'))
+    # The cap itself is allowed.
+    at_cap = SMALL.replace("exploration_scale = [0.5, 2.0]",
+                           f"exploration_scale = [{', '.join(values.split(', ')[:500])}]\n"
+                           "sharpness = [5.0, 10.0]")
+    assert len(parse(at_cap.replace('algorithms = ["pi2", "pi2_cma"]',
+                                    'algorithms = ["pi2"]')).configurations) == 1000
+
+
+def test_a_large_sweep_says_what_it_checks_before_it_does(tmp_path):
+    # The long part of reading a large sweep (every configuration checked on every task and
+    # algorithm) is announced first; here the last configuration is refused after it.
+    values = ", ".join(str(3 + i % 5) for i in range(999)) + ", 1000"
+    path = tmp_path / "large.toml"
+    path.write_text(SMALL.replace("exploration_scale = [0.5, 2.0]", f"n_elites = [{values}]")
+                    .replace("[fixed]\nn_rollouts = 8\n", ""))
+    out = subprocess.run([sys.executable, "-m", "pi2kcca", "sweep", str(path), "--output",
+                          str(tmp_path / "out")], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2, out.stderr
+    lines = out.stderr.splitlines()
+    assert lines[0] == ("pi2kcca sweep: checking 1000 configurations on 1 task x 2 algorithms "
+                        "(about 4 s)"), lines
+    assert len(lines) == 2 and "n_elites" in lines[1] and "1000" in lines[1], lines

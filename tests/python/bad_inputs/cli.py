@@ -279,6 +279,13 @@ def cli_sweep_cases(corpus: Corpus) -> None:
         "version-2": ("format_version = 1", "format_version = 2", ("format_version",)),
         "version-text": ("format_version = 1", 'format_version = "1"', ("format_version",)),
         "search-unknown": ('name = "census"', 'name = "census"\nsearch = "bayes"', ("search",)),
+        # A 1000 x 1000 grid was silent for minutes (issue 27): over the cap, refused at once.
+        "grid-1000-by-1000": ("exploration_scale = [1.0]", "exploration_scale = [" + ", ".join(
+            f"{1 + i / 1000:.3f}" for i in range(1000)) + "]\nsharpness = [" + ", ".join(
+            f"{1 + i / 100:.2f}" for i in range(1000)) + "]", ("1,000,000 points", "1,000")),
+        "random-samples-over-the-cap": (
+            "[grid]\nexploration_scale = [1.0]", 'search = "random"\nsamples = 1001\n[random]\n'
+            "exploration_scale = { min = 0.5, max = 2.0 }", ("'samples'", "1,001")),
         "random-table-with-grid": ("[grid]", "[random]\nx = 1\n[grid]", ("[random]",)),
         "samples-with-grid": ("seeds = 1", "seeds = 1\nsamples = 3", ("'samples'",)),
         "tasks-empty": ('tasks = ["scara-one-via"]', "tasks = []", ("'tasks'",)),
