@@ -1024,7 +1024,7 @@ def _simulate(args: argparse.Namespace, argv: list[str]) -> int:
     dmp = pi2kcca.Dmp.load(str(folder / "dmp.json"))
     if (dmp.n_dofs, dmp.n_basis) != (task.dmp.n_dofs, task.dmp.n_basis):
         raise UserError(f"{folder / 'dmp.json'} has {dmp.n_dofs} joints and {dmp.n_basis} "
-                        f"basis functions; task {task_name} has {task.dmp.n_dofs} and "
+                        f"basis functions; task {task.name} has {task.dmp.n_dofs} and "
                         f"{task.dmp.n_basis}")
     controller = simulation.Controller(frequency_hz=args.frequency, saturate=args.saturate)
     result = simulation.simulate(task, task.dmp.rollout(task.grid, dmp.weights), controller)

@@ -112,40 +112,75 @@ def execute_run(spec: RunSpec,
 
 def task_of_run_folder(directory: Path, name: Any, task: str | None = None):
     """The task a run folder's movement was made for (`pi2kcca animate`, `pi2kcca simulate`):
-    ``task`` if given (a preset or a task file); else, for learned/TASK/ALGORITHM/ of
+    ``task`` if given (a preset or a task file), when it is the run's (``_given_task``); else, for learned/TASK/ALGORITHM/ of
     `reproduce`, the TOML its results.json holds; else the preset called ``name`` (the task its
     trajectory.json or run.json names), if run.json (when there) says it is that preset.
     ValueError when the folder does not identify its task."""
-    from pi2kcca.task_files import TaskSource, resolve_task
+    from pi2kcca.task_files import resolve_task
 
     directory = Path(directory)
     if task is not None:
-        return task_of(resolve_task(task))
+        return task_of(_given_task(directory, name, resolve_task(task), task))
     if not isinstance(name, str):
         raise ValueError(  # noqa: TRY004  (the file's content, not an argument)
             f"{directory / 'trajectory.json'} names no task: give it with --task")
-    results = directory.parent.parent.parent / "results.json"
-    if directory.parent.name == name and results.is_file():
-        try:
-            info = json.loads(results.read_text(encoding="utf-8"))["tasks"][name]
-            return task_of(TaskSource(name, info["toml"], info.get("base_dir", "."),
-                                      info.get("origin", name)))
-        except (OSError, ValueError, KeyError, TypeError):
-            pass  # not a results.json that knows the task: try the presets
+    stored = _results_task(directory, name)
+    if stored is not None:
+        return task_of(stored)
     if name not in list(pi2kcca.task_names()):
         raise ValueError(f"the run's task '{name}' is not a preset: give its task file with "
                          "--task FILE")
     source = resolve_task(name)
-    run = directory / "run.json"
-    if run.is_file():
-        try:
-            sha = json.loads(run.read_text(encoding="utf-8")).get("task_sha256")
-        except (OSError, ValueError, AttributeError) as error:
-            raise ValueError(f"cannot read {run}: {error}") from None
-        if sha is not None and sha != source.sha256:
-            raise ValueError(f"the run's task is named '{name}' but is not that preset (run.json "
-                             "holds another task_sha256): give its task file with --task FILE")
+    sha = _run_task_sha256(directory)
+    if sha is not None and sha != source.sha256:
+        raise ValueError(f"the run's task is named '{name}' but is not that preset (run.json "
+                         "holds another task_sha256): give its task file with --task FILE")
     return task_of(source)
+
+
+def _results_task(directory: Path, name: str):
+    """For learned/TASK/ALGORITHM/ of `reproduce`: the TaskSource its results.json holds for
+    the task ``name``; None for another folder."""
+    from pi2kcca.task_files import TaskSource
+
+    results = directory.parent.parent.parent / "results.json"
+    if directory.parent.name != name or not results.is_file():
+        return None
+    try:
+        info = json.loads(results.read_text(encoding="utf-8"))["tasks"][name]
+        return TaskSource(name, info["toml"], info.get("base_dir", "."),
+                          info.get("origin", name))
+    except (OSError, ValueError, KeyError, TypeError):
+        return None  # not a results.json that knows the task: try the presets
+
+
+def _run_task_sha256(directory: Path) -> str | None:
+    """The task_sha256 of the folder's run.json (`pi2kcca run`), None without one."""
+    run = directory / "run.json"
+    if not run.is_file():
+        return None
+    try:
+        return json.loads(run.read_text(encoding="utf-8")).get("task_sha256")
+    except (OSError, ValueError, AttributeError) as error:
+        raise ValueError(f"cannot read {run}: {error}") from None
+
+
+def _given_task(directory: Path, name: Any, source, given: str):
+    """The task given with --task, if it can be the run's: one of the run's name, or of
+    another name but the very content the run recorded (its task_sha256, or the TOML of
+    results.json). A task of another name was taken before (issue 27): its error named the
+    run's task, or, with the same joints, the run was scored against the other task without
+    a word."""
+    if not isinstance(name, str) or source.name == name:
+        return source  # the folder names no task, or the same one: the user's word counts
+    stored = _results_task(directory, name)
+    recorded = stored.sha256 if stored is not None else _run_task_sha256(directory)
+    if recorded is not None and recorded == source.sha256:
+        return source
+    record = "run.json" if (directory / "run.json").is_file() else "trajectory.json"
+    raise ValueError(f"--task {given} is the task '{source.name}', but this run is of the task "
+                     f"'{name}' (its {record}): give '{name}' or its task file (a task of "
+                     "another name is accepted only with the same content)")
 
 
 # Above this many time steps a task's runs and files are large enough to say so up front (the

@@ -330,14 +330,18 @@ def test_animate_of_a_folder_without_a_run_is_one_line(tmp_path, capsys):
 @pytest.mark.parametrize("args, message", [
     (["-o", "x.avi"], "unknown animation format '.avi' of x.avi"),
     (["-o", "x.GIF.txt"], "unknown animation format '.txt'"),
-    (["--fps", "0"], "argument --fps: expected frames per second in (0, 50], got '0'"),
+    (["--fps", "0"], "argument --fps: expected frames per second in [0.01, 50], got '0'"),
+    (["--fps", "0.001"], "argument --fps: expected frames per second in [0.01, 50], got "
+                         "'0.001'"),
+    (["--fps", "1e-9"], "got '1e-9'"),
     (["--fps", "-1"], "got '-1'"),
     (["--fps", "nan"], "got 'nan'"),
     (["--fps", "100"], "got '100'"),
     (["--view", "side"], "argument --view: invalid choice: 'side'"),
-    (["--task", "scara-one-via"], ("the trajectory's joints right_j0, right_j1, right_j2, "
-                                   "right_j3, right_j4, right_j5 are not the task "
-                                   "scara-one-via's q1, q2, q3")),
+    # A task of another name is refused by name (issue 27), before its joints are compared.
+    (["--task", "scara-one-via"], ("--task scara-one-via is the task 'scara-one-via', but this "
+                                   "run is of the task 'sawyer-one-via' (its run.json): give "
+                                   "'sawyer-one-via' or its task file")),
     (["--task", "no-such-task"], "unknown task 'no-such-task'"),
 ])
 def test_animate_refuses_bad_options_in_one_line(run_dir, tmp_path, monkeypatch, capsys, args,

@@ -245,3 +245,26 @@ def test_cli_simulate_finds_the_task_as_animate_does(tmp_path, capsys):
     assert cli.main(["simulate", str(out)]) == 2
     assert "is not that preset" in capsys.readouterr().err
     assert cli.main(["simulate", str(out), "--task", str(toml)]) == 0
+
+
+@pytest.mark.parametrize("other, refused", [
+    ("scara-two-via", True),  # the same joints and basis: was scored against it silently
+    ("sawyer-one-via", True),  # other joints: the error named the run's task, not this one
+    ("scara-one-via", False),  # the run's own task
+])
+def test_cli_simulate_and_animate_refuse_a_task_of_another_name(tmp_path, capsys, other,
+                                                                refused):
+    # issue 27: `simulate RUN --task OTHER` named the wrong task in its error, or scored a run
+    # of scara-one-via against scara-two-via, whose joints and basis are the same.
+    out = tmp_path / "run"
+    assert cli.main(["run", "scara-one-via", "--algorithm", "pi2", "--iterations", "1",
+                     "--no-figures", "--quiet", "--output", str(out)]) == 0
+    capsys.readouterr()
+    message = (f"pi2kcca: error: --task {other} is the task '{other}', but this run is of the "
+               "task 'scara-one-via' (its run.json): give 'scara-one-via' or its task file (a "
+               "task of another name is accepted only with the same content)\n")
+    for command in (["simulate", str(out)], ["animate", str(out), "--fps", "1"]):
+        status = cli.main([*command, "--task", other])
+        err = capsys.readouterr().err
+        assert (status, err) == ((2, message) if refused else (0, "")), (command, err)
+    assert (out / "simulation.json").exists() != refused
