@@ -511,6 +511,7 @@ def animate_run(directory: str | os.PathLike, path: str | os.PathLike | None = N
     if movement.joint_names != list(the_task.joint_names):
         raise ValueError(f"the trajectory's joints {', '.join(movement.joint_names)} are not "
                          f"the task {the_task.name}'s {', '.join(the_task.joint_names)}")
+    check_on_grid(movement.times, the_task, directory / "trajectory.json")
     meta = movement.meta
     what = [ALGORITHM_LABELS.get(meta["algorithm"], str(meta["algorithm"]))
             ] if "algorithm" in meta else []
@@ -519,6 +520,24 @@ def animate_run(directory: str | os.PathLike, path: str | os.PathLike | None = N
     title = the_task.name + (f": {', '.join(what)}" if what else "")
     return animate(the_task, _Stored(movement.times, movement.positions), path, fps=fps,
                    title=title, view=view, size=size)
+
+
+def check_on_grid(times: np.ndarray, task, where: Path) -> None:
+    """A stored movement of a run of ``task`` is on the task's time grid: as many points as
+    steps, at the grid's times (to a millionth of a step). ValueError naming the file and the
+    first difference otherwise: a trajectory.json cut short, or with other times, was drawn
+    without a word (issue 27), and its frames were not the run's movement."""
+    grid = np.asarray(task.grid.times, dtype=float)
+    if len(times) != len(grid):
+        raise ValueError(f"{where} has {len(times)} points, but the task {task.name} has "
+                         f"{len(grid)} time steps ({task.grid.duration:g} s every "
+                         f"{task.grid.dt:g} s): not a whole movement of this task")
+    off = np.flatnonzero(np.abs(times - grid) > 1e-6 * task.grid.dt)
+    if off.size:
+        i = int(off[0])
+        raise ValueError(f"{where}: point {i} is at time_from_start {times[i]:g} s, but step "
+                         f"{i} of the task {task.name} is at {grid[i]:g} s (every "
+                         f"{task.grid.dt:g} s): not this task's time grid")
 
 
 @dataclasses.dataclass(frozen=True)

@@ -386,6 +386,14 @@ def copy_run(run_dir, tmp_path, edit=None):
      "the run's task 'my-own' is not a preset: give its task file with --task FILE"),
     ({"run.json": lambda d: d.update(task_sha256="0" * 64)},
      "the run's task is named 'sawyer-one-via' but is not that preset"),
+    # Not the task's grid (issue 27: drawn without a word).
+    ({"trajectory.json": lambda d: d.update(points=d["points"][:100])},
+     "trajectory.json has 100 points, but the task sawyer-one-via has 301 time steps (3 s "
+     "every 0.01 s): not a whole movement of this task"),
+    ({"trajectory.json": lambda d: [p.update(time_from_start=2 * p["time_from_start"])
+                                    for p in d["points"]]},
+     "trajectory.json: point 1 is at time_from_start 0.02 s, but step 1 of the task "
+     "sawyer-one-via is at 0.01 s (every 0.01 s): not this task's time grid"),
 ])
 def test_a_broken_run_folder_is_one_line(run_dir, tmp_path, capsys, edit, message):
     folder = copy_run(run_dir, tmp_path, edit)
