@@ -22,6 +22,7 @@ import math
 import os
 import shlex
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -464,12 +465,14 @@ def _executor(args: argparse.Namespace, runs: int):
 
 
 def _interrupted(out, bar, stop, runs_dir) -> int:
-    """Ctrl-C during reproduce or sweep: one line, the finished runs kept, exit status 130."""
+    """Ctrl-C during reproduce or sweep: one line, the finished runs kept, exit status 130
+    (and after a second Ctrl-C, the program exits at once: see ``entry``)."""
     if bar is not None:
         bar.close()
-    out.event("interrupted", finished=stop.finished, total=stop.total)
+    out.event("interrupted", finished=stop.finished, total=stop.total, at_once=stop.at_once)
+    given_up = " (the runs under way were stopped)" if stop.at_once else ""
     print(f"pi2kcca: interrupted: {stop.finished} of {stop.total} runs finished and kept in "
-          f"{runs_dir}; add --resume to continue", file=sys.stderr)
+          f"{runs_dir}{given_up}; add --resume to continue", file=sys.stderr, flush=True)
     return 130
 
 
@@ -648,7 +651,15 @@ def _sweep(args: argparse.Namespace, argv: list[str]) -> int:
     from pi2kcca.output import check_output_dir, output_lock
 
     out = _Output(args)
-    sweep = sweeps.load_sweep(args.sweep)
+
+    def on_check(configurations: int, tasks: int, algorithms: int) -> None:
+        # A large sweep says what it does from the start (a 1000 x 1000 grid was silent).
+        if configurations * tasks * algorithms >= sweeps.LONG_CHECK:
+            out.note(f"pi2kcca sweep: checking {_plural(configurations, 'configuration')} "
+                     f"on {_plural(tasks, 'task')} x {_plural(algorithms, 'algorithm')} "
+                     f"(about {configurations * tasks * algorithms * 0.002:.0f} s)")
+
+    sweep = sweeps.load_sweep(args.sweep, on_check)
     output = Path(args.output or f"results/sweep-{sweep.name}")
     check_output_dir(output)
     with output_lock(output):
@@ -663,6 +674,8 @@ def _sweep_into(args: argparse.Namespace, argv: list[str], out: _Output, sweep,
 
     command = "pi2kcca " + " ".join(shlex.quote(a) for a in argv)
     n_runs = len(sweep.configurations) * len(sweep.tasks) * len(sweep.algorithms) * sweep.seeds
+    if n_runs >= sweeps.LONG_CHECK:
+        out.note(f"pi2kcca sweep {sweep.name}: planning {_plural(n_runs, 'run')} -> {output}")
     executor = _executor(args, n_runs)
     started = time.perf_counter()
     bar = None
@@ -895,11 +908,11 @@ def _budgeted_iterations(iterations: int | None, max_rollouts: int | None, k: in
 
 
 def _fps(text: str) -> float:
-    from pi2kcca.animation import MAX_FPS
+    from pi2kcca.animation import FPS_RANGE, MAX_FPS, MIN_FPS
 
     value = _float(text)
-    if not (0 < value <= MAX_FPS):
-        raise argparse.ArgumentTypeError(f"expected frames per second in (0, {MAX_FPS:g}], "
+    if not (MIN_FPS <= value <= MAX_FPS):
+        raise argparse.ArgumentTypeError(f"expected frames per second in {FPS_RANGE}, "
                                          f"got '{text}'")
     return value
 
@@ -949,7 +962,7 @@ def _simulate(args: argparse.Namespace, argv: list[str]) -> int:
     dmp = pi2kcca.Dmp.load(str(folder / "dmp.json"))
     if (dmp.n_dofs, dmp.n_basis) != (task.dmp.n_dofs, task.dmp.n_basis):
         raise UserError(f"{folder / 'dmp.json'} has {dmp.n_dofs} joints and {dmp.n_basis} "
-                        f"basis functions; task {task_name} has {task.dmp.n_dofs} and "
+                        f"basis functions; task {task.name} has {task.dmp.n_dofs} and "
                         f"{task.dmp.n_basis}")
     controller = simulation.Controller(frequency_hz=args.frequency, saturate=args.saturate)
     result = simulation.simulate(task, task.dmp.rollout(task.grid, dmp.weights), controller)
@@ -998,14 +1011,14 @@ def _tasks(args: argparse.Namespace, argv: list[str]) -> int:
 def _status(args: argparse.Namespace, argv: list[str]) -> int:
     """Which runs of an output folder are finished and which are missing; exit status 0 if
     everything is written, 1 if not (so a script can test it)."""
-    from pi2kcca.output import describe_status, output_status
+    from pi2kcca.output import describe_status, is_finished, output_status
 
     status = output_status(args.directory)
     if args.json:
         print(json.dumps(status, indent=1))
     else:
         print(describe_status(status))
-    return 0 if status["complete"] and status["final_state"] == "complete" else 1
+    return 0 if is_finished(status) else 1
 
 
 def _incomplete(directory: str) -> int | None:
@@ -1350,5 +1363,41 @@ def main(argv: list[str] | None = None) -> int:
         print(f"pi2kcca: error: {_one_line(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("pi2kcca: interrupted", file=sys.stderr)
+        # A Ctrl-C outside the places that handle it (or a second one while they do): the
+        # worker processes of any pool still running are ended, not waited for.
+        import signal
+
+        from pi2kcca.executors import end_worker_processes
+
+        # (Another Ctrl-C meanwhile would only interrupt the ending.)
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN) \
+            if threading.current_thread() is threading.main_thread() else None
+        try:
+            print("pi2kcca: interrupted", file=sys.stderr, flush=True)
+            end_worker_processes()
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
         return 130
+
+
+def entry() -> None:
+    """The program ``pi2kcca`` (its console script, and ``python -m pi2kcca``): ``main``, then
+    exit with its status. A command stopped by Ctrl-C (status 130) exits at once, without the
+    interpreter's exit handlers, which join the worker pools' threads and processes and could
+    wait for ever (a double Ctrl-C of `reproduce` hung there, issue 27); its files are written
+    atomically and its output is flushed first, and its workers, which die with their parent
+    (``executors.init_worker``), have been ended already."""
+    import signal
+
+    try:
+        code = main()
+    except KeyboardInterrupt:  # (a Ctrl-C while main handled the previous one)
+        code = 130
+    if code == 130:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)  # stopping already: nothing to interrupt
+        for stream in (sys.stdout, sys.stderr):
+            with contextlib.suppress(Exception):
+                stream.flush()
+        os._exit(130)
+    raise SystemExit(code)

@@ -221,7 +221,11 @@ def test_mp4_without_ffmpeg_says_what_to_install_and_gif_still_works(tmp_path):
     ({"path": "a.avi"}, ("unknown animation format '.avi' of a.avi: expected a file name "
                          "ending in .gif or .mp4")),
     ({"path": "animation"}, "unknown animation format '(no suffix)'"),
-    ({"fps": 0}, "fps must be in (0, 50] frames per second, got 0"),
+    ({"fps": 0}, "fps must be in [0.01, 50] frames per second, got 0"),
+    # A GIF's frame delay is 16 bits of 1/100 s: these raised OverflowError in Pillow.
+    ({"fps": 0.001}, "fps must be in [0.01, 50] frames per second, got 0.001"),
+    ({"fps": 1e-9}, "got 1e-09"),
+    ({"fps": 0.0099}, "got 0.0099"),
     ({"fps": -5}, "got -5"),
     ({"fps": float("nan")}, "got nan"),
     ({"fps": float("inf")}, "got inf"),
@@ -242,6 +246,15 @@ def test_bad_arguments_are_refused_by_name(scara, tmp_path, monkeypatch, kwargs,
         animation.animate(task, trajectory, **kwargs)
     assert message in str(error.value)
     assert not list(tmp_path.iterdir())
+
+
+def test_the_slowest_frame_rate_writes_a_gif_of_100_s_frames(scara, tmp_path):
+    # The lower bound is a frame rate a GIF can hold (issue 27: 0.001 fps raised OverflowError).
+    task, trajectory = scara
+    drawn = animation.animate(task, trajectory, tmp_path / "slow.gif", fps=animation.MIN_FPS)
+    frames, durations = gif_frames(drawn.path)
+    # 5 s at 0.01 fps: the start and the end, each shown for 100 s.
+    assert drawn.steps == (0, 500) and len(frames) == 2 and durations == [100_000, 100_000]
 
 
 @pytest.mark.parametrize("positions, times, message", [
@@ -317,14 +330,18 @@ def test_animate_of_a_folder_without_a_run_is_one_line(tmp_path, capsys):
 @pytest.mark.parametrize("args, message", [
     (["-o", "x.avi"], "unknown animation format '.avi' of x.avi"),
     (["-o", "x.GIF.txt"], "unknown animation format '.txt'"),
-    (["--fps", "0"], "argument --fps: expected frames per second in (0, 50], got '0'"),
+    (["--fps", "0"], "argument --fps: expected frames per second in [0.01, 50], got '0'"),
+    (["--fps", "0.001"], "argument --fps: expected frames per second in [0.01, 50], got "
+                         "'0.001'"),
+    (["--fps", "1e-9"], "got '1e-9'"),
     (["--fps", "-1"], "got '-1'"),
     (["--fps", "nan"], "got 'nan'"),
     (["--fps", "100"], "got '100'"),
     (["--view", "side"], "argument --view: invalid choice: 'side'"),
-    (["--task", "scara-one-via"], ("the trajectory's joints right_j0, right_j1, right_j2, "
-                                   "right_j3, right_j4, right_j5 are not the task "
-                                   "scara-one-via's q1, q2, q3")),
+    # A task of another name is refused by name (issue 27), before its joints are compared.
+    (["--task", "scara-one-via"], ("--task scara-one-via is the task 'scara-one-via', but this "
+                                   "run is of the task 'sawyer-one-via' (its run.json): give "
+                                   "'sawyer-one-via' or its task file")),
     (["--task", "no-such-task"], "unknown task 'no-such-task'"),
 ])
 def test_animate_refuses_bad_options_in_one_line(run_dir, tmp_path, monkeypatch, capsys, args,
@@ -369,6 +386,14 @@ def copy_run(run_dir, tmp_path, edit=None):
      "the run's task 'my-own' is not a preset: give its task file with --task FILE"),
     ({"run.json": lambda d: d.update(task_sha256="0" * 64)},
      "the run's task is named 'sawyer-one-via' but is not that preset"),
+    # Not the task's grid (issue 27: drawn without a word).
+    ({"trajectory.json": lambda d: d.update(points=d["points"][:100])},
+     "trajectory.json has 100 points, but the task sawyer-one-via has 301 time steps (3 s "
+     "every 0.01 s): not a whole movement of this task"),
+    ({"trajectory.json": lambda d: [p.update(time_from_start=2 * p["time_from_start"])
+                                    for p in d["points"]]},
+     "trajectory.json: point 1 is at time_from_start 0.02 s, but step 1 of the task "
+     "sawyer-one-via is at 0.01 s (every 0.01 s): not this task's time grid"),
 ])
 def test_a_broken_run_folder_is_one_line(run_dir, tmp_path, capsys, edit, message):
     folder = copy_run(run_dir, tmp_path, edit)
