@@ -511,6 +511,16 @@ void bind_pi2(py::module_& m) {
           "P of Eq. (5) of the last update, elites x steps (K_e, N); with credit 'per_joint' "
           "each joint's own (D, K_e, N), row e of joint d for roll-out elites[d][e].")
       .def_property_readonly(
+          "last_noise_free_cost",
+          [](SharedOptimizer& o) {
+            return locked(o, [](Optimizer& opt) {
+              return opt.history().empty() ? std::numeric_limits<double>::quiet_NaN()
+                                           : opt.history().back().noise_free_cost;
+            });
+          },
+          "J of the mean the last iteration sampled around (history's last noise_free_cost, "
+          "without copying the history; NaN before the first).")
+      .def_property_readonly(
           "history",
           [](SharedOptimizer& o) {
             const std::vector<IterationRecord> h =

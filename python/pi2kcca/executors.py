@@ -525,10 +525,12 @@ def perform_runs(jobs: Sequence[tuple[RunSpec, Path]], executor=None, resume: bo
         spec, runs_dir = jobs[index]
         attempts[index] += 1
         if status == "ok":
-            write_json_atomic(spec.file(runs_dir), payload.to_json())
-            failed_file(spec, runs_dir).unlink(missing_ok=True)
-            records[index] = payload
-            done += 1
+            # Stored and counted together: a Ctrl-C between the two undercounted the runs kept.
+            with _sigint_held():
+                write_json_atomic(spec.file(runs_dir), payload.to_json())
+                failed_file(spec, runs_dir).unlink(missing_ok=True)
+                records[index] = payload
+                done += 1
             if on_run:
                 on_run(payload, done, total, False)
             return

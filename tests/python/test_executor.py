@@ -325,7 +325,7 @@ def test_a_second_ctrl_c_while_the_finished_runs_are_stored_stops_at_once(tmp_pa
     calls = []
 
     def on_run(record, done, total, reused):
-        calls.append(record["repeat"])
+        calls.append(record.repeat)
         if len([c for c in calls if isinstance(c, int)]) <= 2:  # the first stored run, then
             raise KeyboardInterrupt                             # the first stored by stop()
 
