@@ -118,7 +118,6 @@ def make_optimizer(name: str, task: Any, seed: int, options: dict[str, Any] | No
     exploration where they give none). ``cost``: a C++ Cost the optimiser may measure roll-outs
     with itself (its fast path; e.g. ``task.cost``); None when an external evaluator measures
     them. ``initial_weights`` (D, M): where the search starts (default: the task's DMP)."""
-    info = optimizer_info(name)
-    options = dict(options or {})
-    info.check(task, options)
-    return info.create(task, seed, options, cost, initial_weights)
+    # No separate check: making the optimiser checks its options (plans check them once,
+    # without making one per run, through OptimizerInfo.check).
+    return optimizer_info(name).create(task, seed, dict(options or {}), cost, initial_weights)

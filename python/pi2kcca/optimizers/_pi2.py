@@ -120,7 +120,8 @@ class Pi2Optimizer:
 
     def step(self) -> float:
         self.core.step()
-        return float(self.core.history["noise_free_cost"][-1])
+        # The last record's J only: the whole history is copied once, at the end of a run.
+        return float(self.core.last_noise_free_cost)
 
     def evaluate_mean(self) -> float:
         return float(self.core.evaluate_mean())
