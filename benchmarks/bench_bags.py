@@ -3,7 +3,7 @@ recording of 7 joints (30,001 sensor_msgs/JointState messages), written by rosba
 in each format (tests/python/test_bags.py's write_bag), read by load_demonstration_bag, against
 load_demonstration_csv of the same samples. Best of 3.
 
-    PYTHONPATH=python .venv/bin/python benchmarks/bench_bags.py   (or through benchmarks/run.sh)
+    .venv/bin/python benchmarks/bench_bags.py   (or through benchmarks/run.sh)
 """
 
 import sys

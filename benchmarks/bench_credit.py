@@ -20,7 +20,7 @@ its running minimum after iteration 100 (pi2kcca.comparison.largest_rise).
 ``--rounds`` rounds of 20 steps, shared and per-joint interleaved so that a loaded machine slows
 both alike).
 
-    PYTHONPATH=python .venv/bin/python benchmarks/bench_credit.py --timing --long
+    .venv/bin/python benchmarks/bench_credit.py --timing --long
 """
 
 from __future__ import annotations

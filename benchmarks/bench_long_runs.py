@@ -19,7 +19,7 @@ preset's exploration) of ``--reference-iterations`` iterations reach; it needs p
 (pip install 'pi2kcca[baselines]'). ``--reference-cache FILE`` keeps those minima between
 invocations (they take minutes).
 
-    PYTHONPATH=python .venv/bin/python benchmarks/bench_long_runs.py --seeds 10
+    .venv/bin/python benchmarks/bench_long_runs.py --seeds 10
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@
    cores), and its learned movement's simulated via error, beside the same learning with the
    built-in cost (what a user would use instead), timed in the same run.
 
-    PYTHONPATH=python .venv/bin/python benchmarks/bench_simulation.py [--iterations 80]
+    .venv/bin/python benchmarks/bench_simulation.py [--iterations 80]
 """
 
 import argparse

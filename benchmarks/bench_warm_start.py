@@ -4,7 +4,7 @@ whether the movement is within the task's tolerances, the solver's iterations an
 (best of 3, one thread). Goal: the model warm start on sawyer-one-via-task in <= 1 s on one core.
 Then the Sawyer optimum's peak joint speeds against the URDF's velocity limits.
 
-    PYTHONPATH=python .venv/bin/python benchmarks/bench_warm_start.py   (or benchmarks/run.sh)
+    .venv/bin/python benchmarks/bench_warm_start.py   (or benchmarks/run.sh)
 """
 
 import numpy as np
