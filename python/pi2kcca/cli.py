@@ -193,11 +193,15 @@ def _fit(args: argparse.Namespace) -> int:
     print(f"pi2kcca {pi2kcca.__version__}: DMP with M = {dmp.n_basis} basis functions "
           f"({args.method}) fitted to {source}, dt = {args.dt:g} s, N = {demo.n_steps}")
     names = demo.joint_names or [f"joint {d + 1}" for d in range(demo.n_dofs)]
+    # The unit of each joint's error: its chain's, where a robot is given; else either.
+    types = list(getattr(chain, "joint_types", [])) if chain is not None else []
     for d, name in enumerate(names):
+        unit = ("m" if types[d] == "prismatic" else "rad") if d < len(types) else "rad or m"
         rms = float(np.sqrt(np.mean(error[:, d] ** 2)))
         span = float(np.ptp(demo.positions[:, d]))
         share = f" ({100 * rms / span:.3f}% of its range)" if span > 0 else " (still joint)"
-        print(f"  {name}: RMS error {rms:.3e}, max error {np.max(np.abs(error[:, d])):.3e}{share}")
+        print(f"  {name}: RMS error {rms:.3e} {unit}, max error "
+              f"{np.max(np.abs(error[:, d])):.3e} {unit}{share}")
     if chain is not None:
         print(f"checked against {chain.robot_name} ({chain.base_link} to {chain.tip_link}): "
               "joints and position limits match")
@@ -779,7 +783,7 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     from pi2kcca import evaluators
     from pi2kcca.optimizers import optimizer_info
     from pi2kcca.output import check_output_dir, output_lock
-    from pi2kcca.plan import RunSpec, check_options, rollouts_per_iteration
+    from pi2kcca.plan import RunSpec, budgeted_iterations, check_options, rollouts_per_iteration
     from pi2kcca.run_folder import write_run_folder
     from pi2kcca.runs import large_task_note, run, tolerances_of
     from pi2kcca.task_files import preset_differences, resolve_task, task_of
@@ -789,7 +793,7 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     task = task_of(source)
     options = _options_of(args, args.option_names)
     check_options(task, args.algorithm, options)
-    iterations = _budgeted_iterations(args.iterations or (None if args.max_rollouts
+    iterations = budgeted_iterations(args.iterations or (None if args.max_rollouts
                                                          else task.iterations),
                                       args.max_rollouts, rollouts_per_iteration(options))
     simulated = args.evaluator == "mujoco"
@@ -819,7 +823,8 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     if task.has_actual_robot and not simulated:
         where += (f", every roll-out on the task's actual robot (its errors drawn from seed "
                   f"{spec.resolved_robot_seed()}; docs/tasks.md)")
-    out.text(f"pi2kcca run: {source.name} ({task.description}) with {label}, {iterations} "
+    described = f" ({task.description})" if task.description else ""
+    out.text(f"pi2kcca run: {source.name}{described} with {label}, {iterations} "
              f"iterations, seed {args.seed}, lambda_init {exploration:g}{where}")
     out.event("start", task=source.name, algorithm=args.algorithm, iterations=iterations,
               seed=args.seed, exploration=exploration, output=str(output),
@@ -887,24 +892,6 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
               rollouts_to_success=success.rollouts_to_success,
               output=str(output), files=files)
     return 0
-
-
-def _budgeted_iterations(iterations: int | None, max_rollouts: int | None, k: int) -> int:
-    """The updates of `run`: --iterations (else the task's), or as many as --max-rollouts
-    allows at K perturbed roll-outs each (the noise-free evaluations of the mean are not
-    counted, as in rollouts_to_success), whichever is fewer."""
-    if max_rollouts is None:
-        assert iterations is not None
-        return iterations
-    budget = max_rollouts // k
-    if budget < 1:
-        raise UserError(f"--max-rollouts {max_rollouts} is less than one iteration's {k} "
-                        "roll-outs (n_rollouts)")
-    if iterations is None and budget > MAX_ITERATIONS:
-        raise UserError(f"--max-rollouts {max_rollouts} allows {budget:,} iterations of {k} "
-                        f"roll-outs, more than the {MAX_ITERATIONS:,} supported; give "
-                        "--iterations too")
-    return budget if iterations is None else min(iterations, budget)
 
 
 def _fps(text: str) -> float:

@@ -298,3 +298,21 @@ def make_plan(tasks: Sequence[str] | None = None, algorithms: Sequence[str] | No
     if start is not None and start not in STARTS:
         raise ExperimentError(f"the start must be one of {', '.join(STARTS)}, got {start!r}")
     return ExperimentPlan(sources, algorithms, reps, its, seed, options, figs, baselines, start)
+
+
+def budgeted_iterations(iterations: int | None, max_rollouts: int | None, k: int) -> int:
+    """The updates of `run`: --iterations (else the task's), or as many as --max-rollouts
+    allows at K perturbed roll-outs each (the noise-free evaluations of the mean are not
+    counted, as in rollouts_to_success), whichever is fewer."""
+    if max_rollouts is None:
+        assert iterations is not None
+        return iterations
+    budget = max_rollouts // k
+    if budget < 1:
+        raise ExperimentError(f"--max-rollouts {max_rollouts} is less than one iteration's "
+                              f"{k} roll-outs (n_rollouts)")
+    if iterations is None and budget > MAX_ITERATIONS:
+        raise ExperimentError(f"--max-rollouts {max_rollouts} allows {budget:,} iterations of "
+                              f"{k} roll-outs, more than the {MAX_ITERATIONS:,} supported; "
+                              "give --iterations too")
+    return budget if iterations is None else min(iterations, budget)

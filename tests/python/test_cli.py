@@ -1,6 +1,7 @@
 """The command line: the main job and its error paths."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -209,3 +210,20 @@ def test_a_task_name_cannot_leave_or_nest_the_output_folder(tmp_path, monkeypatc
         "'.'\n")
     assert sorted(p.name for p in tmp_path.rglob("*")) == sorted(
         ["deep", "er", "still", "work", "task.toml"])
+
+
+def test_run_says_nothing_for_a_missing_description_and_fit_gives_units(tmp_path):
+    # Issue 27 item 15: a task without a description printed "()", and `fit` printed its errors
+    # without units.
+    path = tmp_path / "bare.toml"
+    text = pi2kcca.preset_toml("scara-one-via")
+    path.write_text("\n".join(line for line in text.splitlines()
+                              if not line.startswith("description")) + "\n")
+    out = run("run", str(path), "--iterations", "1", "--no-figures", "-o", str(tmp_path / "o"))
+    assert out.returncode == 0, out.stderr
+    assert "pi2kcca run: scara-one-via with " in out.stdout and "()" not in out.stdout
+    fit = run("fit", "--task", "scara-one-via")
+    assert fit.returncode == 0, fit.stderr
+    assert re.search(r"joint 1: RMS error \S+ rad, max error \S+ rad", fit.stdout), fit.stdout
+    bare = run("fit")
+    assert "RMS error" in bare.stdout and " rad or m, max error" in bare.stdout, bare.stdout
