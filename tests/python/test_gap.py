@@ -259,16 +259,29 @@ PAPER_PRESET_HASHES = {
 }
 
 
-@pytest.mark.parametrize("name", sorted(PAPER_PRESET_HASHES))
-def test_the_paper_presets_and_their_costs_are_bit_identical(name):
-    task = pi2kcca.load_task(name)
-    assert not task.has_actual_robot and task.warm_start == "demonstration"
+def _preset_digest(task) -> str:
     trajectory = task.dmp.rollout(task.grid)
     digest = hashlib.sha256()
     for array in ([task.cost.evaluate(trajectory), task.dmp.weights, task.start_q, task.end_q]
                   + [v.q for v in task.via_points] + [v.target_position for v in task.via_points]):
         digest.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
-    assert digest.hexdigest()[:32] == PAPER_PRESET_HASHES[name]
+    return digest.hexdigest()[:32]
+
+
+@pytest.mark.parametrize("name", sorted(PAPER_PRESET_HASHES))
+def test_the_paper_presets_and_their_costs_are_bit_identical(name):
+    from test_pi2 import _sanitized
+
+    task = pi2kcca.load_task(name)
+    assert not task.has_actual_robot and task.warm_start == "demonstration"
+    if _sanitized():
+        # The pins hold for the Release build (the first stage of .ci/run checks them); the
+        # sanitizers' Debug build at -O1 differs in the last bits. Here: the preset built again
+        # from its TOML text, through the other entry point, gives the same bits.
+        again = pi2kcca.Task.from_toml(pi2kcca.preset_toml(name))
+        assert _preset_digest(again) == _preset_digest(task)
+    else:
+        assert _preset_digest(task) == PAPER_PRESET_HASHES[name]
 
 
 def test_the_default_experiment_keeps_the_paper_presets_and_their_twins():
