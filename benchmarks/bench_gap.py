@@ -91,9 +91,14 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--presets", nargs="+", default=list(PRESETS))
     parser.add_argument("--optimizers", nargs="+", default=list(OPTIMIZERS))
+    parser.add_argument("--wide", action="store_true",
+                        help="the grid up to 10 x the task's lambda_init (3 and 10 added), for "
+                        "every optimiser alike")
     args = parser.parse_args()
     repeats = 5 if args.quick else 20
     grid = EXPLORATIONS[::2] if args.quick else EXPLORATIONS
+    if args.wide:
+        grid = (*grid, 3.0, 10.0)
     started = time.perf_counter()
     print(f"pi2kcca {pi2kcca.__version__}; {repeats} evaluation seeds, {TUNING_SEEDS} tuning "
           f"seeds per value, exploration grid {grid} x the task's lambda_init")
