@@ -52,13 +52,14 @@ def totals(costs: np.ndarray) -> np.ndarray:
 
 
 class ModelEvaluator:
-    """The task's cost on the planning model (C++)."""
+    """The task's cost on the planning model (C++), or another C++ ``cost`` of the task's grid
+    and joints (the robot evaluator's)."""
 
     name = "model"
 
-    def __init__(self, task):
+    def __init__(self, task, cost=None):
         self.task = task
-        self.cost = task.cost
+        self.cost = task.cost if cost is None else cost
         self._rollouts: dict[int, Any] = {}
 
     def costs(self, weights: np.ndarray) -> np.ndarray:
@@ -185,11 +186,10 @@ class RobotEvaluator:
         self.task = task
         self.robot = task.actual_robot(seed)
         self.cost = self.robot.cost
-        self._model = ModelEvaluator(task)
-        self._model.cost = self.cost
+        self._on_robot = ModelEvaluator(task, self.cost)
 
     def costs(self, weights: np.ndarray) -> np.ndarray:
-        return self._model.costs(weights)
+        return self._on_robot.costs(weights)
 
     def measure(self, weights: np.ndarray):
         return self.robot.measure(np.asarray(weights, dtype=float))
@@ -207,17 +207,6 @@ class RobotEvaluator:
 def default_evaluator(task, seed: int) -> Evaluator:
     """What measures a run's roll-outs by default: the task's actual robot where its file
     describes one (drawn from the run's seed), else the task's cost on its model."""
-    if getattr(task, "has_actual_robot", False):
+    if task.has_actual_robot:
         return RobotEvaluator(task, seed)
     return ModelEvaluator(task)
-
-
-def make_evaluator(name: str, task, **settings) -> Evaluator:
-    """The evaluator called ``name`` ("model" or "mujoco"; "external" needs cost_fn)."""
-    if name == "model":
-        return ModelEvaluator(task)
-    if name == "mujoco":
-        return MujocoEvaluator(task, **settings)
-    if name == "external":
-        return ExternalEvaluator(task, **settings)
-    raise ValueError(f"unknown evaluator '{name}'; expected model, mujoco or external")

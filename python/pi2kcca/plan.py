@@ -119,7 +119,7 @@ class RunSpec:
         start = self.resolved_start()
         if start != "demonstration":
             out["start"] = start
-        if getattr(task_of(self.task), "has_actual_robot", False):
+        if task_of(self.task).has_actual_robot:
             out["robot_seed"] = self.resolved_robot_seed()
         return to_jsonable(out)
 

@@ -31,15 +31,14 @@ from PIL.PngImagePlugin import PngInfo
 
 from pi2kcca.animation import animate  # noqa: F401  (plotting.animate: the arm, as GIF/MP4)
 from pi2kcca.files import atomic_file
+from pi2kcca.optimizers import optimizer_info
 from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS
 
 # The paper draws PI^2-CMA-KCCA in blue; the others get clearly different hues.
 COLOURS = {"pi2": "#7a7a7a", "pi2_cma": "#e08214", "pi2_kcca": "#2ca02c",
            "pi2_cma_kcca": "#1f5fbf"}
-MATH_LABELS = {
-    "pi2": r"PI$^2$", "pi2_cma": r"PI$^2$-CMA", "pi2_kcca": r"PI$^2$-KCCA",
-    "pi2_cma_kcca": r"PI$^2$-CMA-KCCA",
-}
+# The optimisers' own figure labels (pi2kcca.optimizers' registry).
+MATH_LABELS = {name: optimizer_info(name).math_label for name in ALGORITHMS}
 DPI = 110
 
 

@@ -28,7 +28,7 @@ _CACHE: dict[tuple[str, str], Any] = {}
 
 def task_start(task) -> str:
     """The start a task's file asks for ("demonstration" where it names none)."""
-    return str(getattr(task, "warm_start", "demonstration"))
+    return task.warm_start
 
 
 def resolve_start(task, start: str | None) -> str:

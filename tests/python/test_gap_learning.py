@@ -39,8 +39,7 @@ def test_a_gap_task_runs_on_its_actual_robot_from_the_models_warm_start(task):
     np.testing.assert_array_equal(record.snapshots["0"], start)
     robot = task.actual_robot(11)
     # The curve's first value is J of the start measured on the robot, not on the model.
-    on_robot = ModelEvaluator(task)
-    on_robot.cost = robot.cost
+    on_robot = ModelEvaluator(task, robot.cost)
     assert record.learning_curve[0] == pytest.approx(
         float(on_robot.costs(start[None]).sum()), rel=1e-12)
     assert record.learning_curve[0] > 10 * warm_start(task, "model").cost

@@ -74,4 +74,3 @@ def test_run_on_the_command_line_says_where_it_starts(tmp_path, capsys):
                      "-o", str(tmp_path), "--no-figures"]) == 0
     assert "from the model warm start" in capsys.readouterr().out
     assert read_run_record(tmp_path / "run.json").start == "model"
-    assert pi2kcca.__version__

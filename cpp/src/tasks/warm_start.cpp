@@ -138,6 +138,13 @@ struct CostResiduals::Impl {
   void compressed(const Eigen::VectorXd& w, Eigen::VectorXd& r, Eigen::MatrixXd& J);
   void factor_constant_rows();
   // Row `row` of J += scale x (row n of a sensitivity), for joint d's M columns.
+  // The residual scales of Eq. (17)'s 0.5 w_acc ydd^2 + 0.5 w_f a_f^2: sqrt(0.5 w) each.
+  std::pair<double, double> acceleration_and_forcing_scales() const {
+    const double w_acc = joint_cost ? joint_cost->weights().acceleration
+                                    : tool_cost->weights().acceleration;
+    const double w_f = joint_cost ? joint_cost->weights().forcing : tool_cost->weights().forcing;
+    return {std::sqrt(0.5 * w_acc), std::sqrt(0.5 * w_f)};
+  }
   void add_joint_row(Eigen::MatrixXd& J, int row, const RowMatrixXd& sensitivity, int n, int d,
                      double scale) const {
     for (int i = 0; i < M; ++i) J(row, d * M + i) += scale * sensitivity(n, d * M + i);
@@ -239,11 +246,7 @@ void CostResiduals::Impl::residuals(const Eigen::VectorXd& w, Eigen::VectorXd& r
   const RowMatrixXd &y = rollout.positions(), &yd = rollout.velocities(),
                     &ydd = rollout.accelerations(), &af = rollout.forcing();
   r.resize(rows);
-  const double w_acc = joint_cost ? joint_cost->weights().acceleration
-                                  : tool_cost->weights().acceleration;
-  const double w_f = joint_cost ? joint_cost->weights().forcing : tool_cost->weights().forcing;
-  // Eq. (17)'s 0.5 w_acc ydd^2 + 0.5 w_f a_f^2.
-  const double c_acc = std::sqrt(0.5 * w_acc), c_f = std::sqrt(0.5 * w_f);
+  const auto [c_acc, c_f] = acceleration_and_forcing_scales();
   for (int n = 0; n + 1 < N; ++n)
     for (int d = 0; d < D; ++d) {
       r[acceleration_row + n * D + d] = c_acc * ydd(n, d);
@@ -304,10 +307,7 @@ void CostResiduals::Impl::residuals(const Eigen::VectorXd& w, Eigen::VectorXd& r
 
 void CostResiduals::Impl::jacobian(const Eigen::VectorXd& w, Eigen::MatrixXd& J) {
   J.setZero(rows, D * M);
-  const double w_acc = joint_cost ? joint_cost->weights().acceleration
-                                  : tool_cost->weights().acceleration;
-  const double w_f = joint_cost ? joint_cost->weights().forcing : tool_cost->weights().forcing;
-  const double c_acc = std::sqrt(0.5 * w_acc), c_f = std::sqrt(0.5 * w_f);
+  const auto [c_acc, c_f] = acceleration_and_forcing_scales();
   for (int n = 0; n + 1 < N; ++n)
     for (int d = 0; d < D; ++d) {
       add_joint_row(J, acceleration_row + n * D + d, s.ydd, n, d, c_acc);

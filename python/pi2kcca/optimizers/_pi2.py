@@ -14,6 +14,7 @@ import pi2kcca
 from pi2kcca.errors import ExperimentError
 from pi2kcca.files import to_jsonable
 from pi2kcca.optimizers._interface import OptimizerInfo, register
+from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS
 
 # Options of pi2kcca.OptimizerConfig that the run sets itself.
 _SET_BY_RUNNER = ("algorithm", "seed")
@@ -150,15 +151,14 @@ def check_options(task, options: dict[str, Any], algorithm: str = "pi2_cma") -> 
         raise ExperimentError(f"bad optimiser option: {error}") from None
 
 
+# Figures' labels (matplotlib mathtext); the plain ones are the paper's (paper.ALGORITHM_LABELS).
 _MATH = {"pi2": r"PI$^2$", "pi2_cma": r"PI$^2$-CMA", "pi2_kcca": r"PI$^2$-KCCA",
          "pi2_cma_kcca": r"PI$^2$-CMA-KCCA"}
-_LABELS = {"pi2": "PI2", "pi2_cma": "PI2-CMA", "pi2_kcca": "PI2-KCCA",
-           "pi2_cma_kcca": "PI2-CMA-KCCA"}
 
-# The paper's order (its tables): paper.ALGORITHMS is this order too.
-for _name in ("pi2", "pi2_cma", "pi2_kcca", "pi2_cma_kcca"):
+# In the paper's order (its tables).
+for _name in ALGORITHMS:
     register(OptimizerInfo(
-        name=_name, label=_LABELS[_name], math_label=_MATH[_name], kind="paper",
+        name=_name, label=ALGORITHM_LABELS[_name], math_label=_MATH[_name], kind="paper",
         create=lambda task, seed, options, cost, initial, _a=_name: Pi2Optimizer(
             task, _a, seed, options, cost, initial),
         check=lambda task, options, _a=_name: check_options(task, options, _a)))
