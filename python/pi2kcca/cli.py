@@ -30,7 +30,11 @@ from typing import Any
 import numpy as np
 
 import pi2kcca
-from pi2kcca.plan import MAX_ITERATIONS
+from pi2kcca.cli_types import (floats as _floats,
+                               float_or_none as _float_or_none, folder as _folder, fps as _fps,
+                               integer as _int, iterations as _iterations, n_basis as _n_basis,
+                               number as _float, positive_int as _positive_int,
+                               repeats as _repeats, seconds as _seconds, seed as _seed)
 
 # The paper's SCARA start and end joint angles (Section 5.1): the built-in default movement.
 SCARA_START = (0.0, 0.0, 0.0)
@@ -48,103 +52,9 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
 
-def _floats(text: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.split(",")]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got '{text}'")
-    if not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"expected finite numbers, got '{text}'")
-    return values
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got '{text}'")
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {value}")
-    return value
-
-
-def _n_basis(text: str) -> int:
-    """An argparse type: basis functions M, in [2, 1000] as task files allow."""
-    value = _positive_int(text)
-    if not 2 <= value <= 1000:
-        raise argparse.ArgumentTypeError(f"expected 2 to 1000 basis functions (as task files "
-                                         f"allow), got {value}")
-    return value
-
-
-def _folder(text: str) -> str:
-    """An argparse type: an output folder; '' would be the current directory."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError(f"expected a folder name, got '{text}'")
-    return text
-
-
-def _at_most_a_million(what: str):
-    """An argparse type: a whole number in [1, MAX_ITERATIONS] of `what` (iterations,
-    repeats)."""
-
-    def parse(text: str) -> int:
-        value = _positive_int(text)
-        if value > MAX_ITERATIONS:
-            raise argparse.ArgumentTypeError(
-                f"expected at most {MAX_ITERATIONS:,} {what} (as task files allow), got {value}")
-        return value
-
-    return parse
-
-
-_iterations, _repeats = _at_most_a_million("iterations"), _at_most_a_million("repeats")
-
-
 def _plural(n: int, word: str, plural: str | None = None) -> str:
     """'1 task', '3 tasks'."""
     return f"{n} {word if n == 1 else (plural or word + 's')}"
-
-
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got '{text}'")
-    if not 0 <= value < 2**64:
-        raise argparse.ArgumentTypeError(f"expected a seed in [0, 2^64), got {value}")
-    return value
-
-
-def _float_or_none(text: str) -> float | None:
-    if text.lower() in ("none", "auto"):
-        return None
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number or 'none', got '{text}'")
-
-
-def _int(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got '{text}'")
-
-
-def _float(text: str) -> float:
-    try:
-        return float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got '{text}'")
-
-
-def _seconds(text: str) -> float:
-    value = _float(text)
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"expected a finite number of seconds >= 0, got "
-                                         f"'{text}'")
-    return value
 
 
 def _list(values: list[str] | None, flag: str) -> list[str] | None:
@@ -606,7 +516,7 @@ def _reproduce_into(args: argparse.Namespace, argv: list[str], out: _Output, pla
 
     try:
         results = experiment.run_experiment(plan, output, workers=workers, resume=args.resume,
-                                            on_run=on_run, on_start=on_start,
+                                            force=args.force, on_run=on_run, on_start=on_start,
                                             executor=executor, retries=args.retries,
                                             on_failure=lambda f: _on_failure(out, bar, f),
                                             command=command,
@@ -707,6 +617,7 @@ def _sweep_into(args: argparse.Namespace, argv: list[str], out: _Output, sweep,
 
     try:
         results = sweeps.run_sweep(sweep, output, executor, resume=args.resume,
+                                   force=args.force,
                                    retries=args.retries, on_start=on_start, on_run=on_run,
                                    on_failure=lambda f: _on_failure(out, bar, f),
                                    command=command,
@@ -784,7 +695,7 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     from pi2kcca.optimizers import optimizer_info
     from pi2kcca.output import check_output_dir, output_lock
     from pi2kcca.plan import RunSpec, budgeted_iterations, check_options, rollouts_per_iteration
-    from pi2kcca.run_folder import write_run_folder
+    from pi2kcca.run_folder import check_run_folder, write_run_folder
     from pi2kcca.runs import large_task_note, run, tolerances_of
     from pi2kcca.task_files import preset_differences, resolve_task, task_of
 
@@ -845,6 +756,7 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
 
     started = time.perf_counter()
     with output_lock(output):
+        check_run_folder(output, spec, args.force)
         # The default: the task's actual robot where its file describes one, else the model.
         evaluator = (evaluators.MujocoEvaluator(task) if simulated
                      else evaluators.default_evaluator(task, spec.resolved_robot_seed()))
@@ -892,16 +804,6 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
               rollouts_to_success=success.rollouts_to_success,
               output=str(output), files=files)
     return 0
-
-
-def _fps(text: str) -> float:
-    from pi2kcca.animation import FPS_RANGE, MAX_FPS, MIN_FPS
-
-    value = _float(text)
-    if not (MIN_FPS <= value <= MAX_FPS):
-        raise argparse.ArgumentTypeError(f"expected frames per second in {FPS_RANGE}, "
-                                         f"got '{text}'")
-    return value
 
 
 def _animate(args: argparse.Namespace, argv: list[str]) -> int:
@@ -1135,6 +1037,9 @@ def build_parser() -> argparse.ArgumentParser:
                            "(docs/simulation.md; needs pi2kcca[simulation])")
     reproduce.add_argument("--resume", action="store_true",
                            help="keep the runs already stored in OUTPUT/runs/ and do the rest")
+    reproduce.add_argument("--force", action="store_true",
+                           help="OUTPUT holds another experiment: replace it (default: refuse, "
+                           "so that two experiments never mix in one folder)")
     reproduce.add_argument("--baselines", action="store_true",
                            help="also run pycma's CMA-ES and separable CMA-ES on every task and "
                            "repeat (the same iterations, roll-outs per iteration K as popsize, "
@@ -1173,6 +1078,8 @@ def build_parser() -> argparse.ArgumentParser:
                        help="output folder (default: ./results/sweep-NAME)")
     sweep.add_argument("--resume", action="store_true",
                        help="keep the runs already stored in OUTPUT/runs/ and do the rest")
+    sweep.add_argument("--force", action="store_true",
+                       help="OUTPUT holds another experiment: replace it (default: refuse)")
     _add_executor_options(sweep)
     _add_output_mode(sweep)
     sweep.set_defaults(handler=_sweep)
@@ -1200,6 +1107,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--until-success", action="store_true",
                      help="stop after the first iteration whose noise-free mean meets the "
                           "task's tolerances (mm, `pi2kcca tasks show TASK`)")
+    run.add_argument("--force", action="store_true",
+                     help="OUTPUT holds another run (other settings): replace it (default: "
+                     "refuse, so that a long run is not overwritten by accident)")
     run.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     run.add_argument("--evaluator", choices=["builtin", "model", "mujoco"], default="model",
                      help="model (or its old name builtin): the task's cost of each DMP "

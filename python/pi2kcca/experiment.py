@@ -29,6 +29,7 @@ from pi2kcca import executors
 from pi2kcca.errors import ExperimentError, Interrupted
 from pi2kcca.output import (
     check_output_dir,
+    check_same_experiment,
     describe_status,
     output_lock,
     output_status,
@@ -69,14 +70,17 @@ def run_experiment(plan: ExperimentPlan, output: str | os.PathLike, workers: int
                    on_failure: Callable[[dict[str, Any]], None] | None = None,
                    execute: Callable[[RunSpec], Any] | None = None,
                    command: str | None = None,
-                   on_interrupt: Callable[[int], None] | None = None) -> dict[str, Any]:
+                   on_interrupt: Callable[[int], None] | None = None,
+                   force: bool = False) -> dict[str, Any]:
     """Performs every run of the plan not already stored (with ``resume``), writing each to
     OUTPUT/runs/ as it finishes, then returns the aggregate (see ``results.aggregate``); it
     does not write results.json (``results.write_results`` does). First it locks the folder
     against other writers (``output.output_lock``), removes temporary files of killed writers
     and writes OUTPUT/plan.json (every planned run; ``command`` is recorded there, for the hint
     how to resume), so that an interrupted folder tells what is missing
-    (``output.output_status``).
+    (``output.output_status``). A folder that holds another experiment (a plan.json of other
+    runs) is refused with ExperimentError, or with ``force`` cleared of that experiment's files
+    (``output.check_same_experiment``).
 
     ``executor`` is a ``pi2kcca.executors`` executor (default: local processes, ``workers`` of
     them); a run that raises is retried ``retries`` more times, and if it still fails, the
@@ -94,6 +98,7 @@ def run_experiment(plan: ExperimentPlan, output: str | os.PathLike, workers: int
     jobs = [(spec, runs_dir) for spec in specs]
     with output_lock(output):
         remove_temporary_files(output)
+        check_same_experiment(output, "reproduce", jobs, force, resume)
         write_plan(output, "reproduce", jobs, {"plan": plan.describe()}, command)
         if executor is None:
             executor = executors.LocalExecutor(max(1, min(workers or os.cpu_count() or 1,

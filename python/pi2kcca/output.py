@@ -9,6 +9,7 @@ import contextlib
 import json
 import os
 import shlex
+import shutil
 import tempfile
 from collections.abc import Sequence
 from pathlib import Path
@@ -136,6 +137,70 @@ def remove_temporary_files(output: str | os.PathLike) -> list[Path]:
             path.unlink()
             removed.append(path)
     return removed
+
+
+# What `reproduce` and `sweep` write in their folder besides plan.json and the subfolders.
+_PRODUCTS = ("results.json", "report.md", "summary.csv", "runs.csv", "learning_curves.csv",
+             "sweep.json", "sweep.md")
+
+
+def check_same_experiment(output: Path, kind: str, jobs: Sequence[tuple[RunSpec, Path]],
+                          force: bool = False, resume: bool = False) -> None:
+    """Before a `reproduce` or `sweep` writes into ``output``: ExperimentError (one line) if the
+    folder holds another experiment, which writing would leave half replaced (issue 27: a
+    one-task report over a 480-run one, figures that nothing points to): a plan.json of
+    another kind, or one naming runs that this plan does not (a plan that names all of them
+    and more extends it, e.g. --resume after a subset; one of the same runs with other
+    settings redoes every one of them). With ``resume`` a plan of the same kind continues the
+    folder whatever runs it names (the report then shows this plan's; the others stay under
+    runs/ for a later --resume). With ``force`` the other experiment's files are removed
+    instead: its products, figures/ and learned/, and the runs this plan does not name. Call it
+    with the folder's lock held."""
+    path = output / PLAN_FILE
+    try:
+        old = json.loads(path.read_text(encoding="utf-8"))
+        old_kind, old_files = old["kind"], {r["file"] for r in old["runs"]}
+    except FileNotFoundError:
+        return
+    except (OSError, ValueError, KeyError, TypeError):
+        old_kind, old_files = None, None  # a damaged plan.json: not this experiment's
+    files = {spec.file(runs_dir).relative_to(output).as_posix() for spec, runs_dir in jobs}
+    if old_kind == kind and old_files is not None and (resume or old_files <= files):
+        return
+    if not force:
+        what = (f"another {old_kind} ({len(old_files - files)} of its {len(old_files)} runs "
+                "not in this one)" if old_files is not None else "an unreadable plan.json")
+        raise ExperimentError(f"{output} holds {what}: writing this one there would mix the "
+                              "two; use another --output, or --force to replace it")
+    for name in _PRODUCTS:
+        (output / name).unlink(missing_ok=True)
+    for sub in ("figures", "learned"):
+        shutil.rmtree(output / sub, ignore_errors=True)
+    if (output / "runs").is_dir():
+        for run in (output / "runs").rglob("*.json"):
+            if run.relative_to(output).as_posix() not in files:
+                run.unlink(missing_ok=True)
+        for folder in sorted((output / "runs").rglob("*"), reverse=True):  # deepest first
+            if folder.is_dir() and not any(folder.iterdir()):
+                folder.rmdir()
+
+
+def remove_stale_products(output: Path, figures: list[Path], learned: list[Path]) -> None:
+    """Removes the figures and learned policies of an earlier report in the same folder that
+    this one did not write (e.g. of a task that --resume of a smaller plan left out), so that
+    figures/ and learned/ hold exactly what report.md points to (issue 27 item 6)."""
+    drawn = {p.resolve() for p in figures}
+    for path in (output / "figures").glob("*"):
+        if path.is_file() and path.suffix in (".png", ".gif", ".mp4") and (
+                path.resolve() not in drawn):
+            path.unlink(missing_ok=True)
+    kept = {p.resolve() for p in learned}
+    for task in (output / "learned").glob("*"):
+        for directory in (task.glob("*") if task.is_dir() else []):
+            if directory.is_dir() and directory.resolve() not in kept:
+                shutil.rmtree(directory, ignore_errors=True)
+        if task.is_dir() and not any(task.iterdir()):
+            task.rmdir()
 
 
 def write_plan(output: Path, kind: str, jobs: Sequence[tuple[RunSpec, Path]],

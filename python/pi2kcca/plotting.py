@@ -85,10 +85,17 @@ def _save(fig: Figure, path: str | os.PathLike) -> None:
         image.save(stream, format="png", dpi=(DPI, DPI), compress_level=3, pnginfo=info)
 
 
+def cost_name(cost_space: str) -> str:
+    """What the y axis of a learning curve measures: Eq. (17) is the joint-space via-point cost;
+    a task-space task's cost has the tool's via and end terms instead (docs/tasks.md)."""
+    return "Eq. (17)" if cost_space == "joint" else "task-space cost"
+
+
 def learning_curves(curves: Mapping[str, np.ndarray], path: str | os.PathLike, title: str,
-                    subtitle: str = "") -> None:
+                    subtitle: str = "", cost_space: str = "joint") -> None:
     """curves: per algorithm an (R, P + 1) array, the noise-free cost of R repeats after
-    p = 0..P updates. Draws the median and the interquartile band, log scale."""
+    p = 0..P updates. Draws the median and the interquartile band, log scale. cost_space:
+    the task's ("joint" or "task"), for the y axis's name."""
     fig = Figure(figsize=(8.0, 5.0), layout="constrained")
     ax = fig.add_subplot()
     order = [a for a in ALGORITHMS if a in curves] + [a for a in curves if a not in ALGORITHMS]
@@ -102,7 +109,7 @@ def learning_curves(curves: Mapping[str, np.ndarray], path: str | os.PathLike, t
                 label=f"{_label(algorithm)}: final median {_sci(median[-1])}")
     _log_axis(ax)
     ax.set_xlabel("iteration (updates)")
-    ax.set_ylabel("noise-free cost J, Eq. (17)")
+    ax.set_ylabel(f"noise-free cost J, {cost_name(cost_space)}")
     ax.set_xlim(0, max(np.asarray(c).shape[1] - 1 for c in curves.values()))
     ax.grid(True, which="major", alpha=0.4)
     ax.grid(True, which="minor", alpha=0.12)
@@ -119,7 +126,9 @@ def _unit(joint_type: str) -> str:
 def joint_trajectories(task: Any, policies: Mapping[str, Any], path: str | os.PathLike,
                        title: str) -> None:
     """The demonstration and each policy (a Trajectory, per label) of a task, one panel per
-    joint, with the task's via points (joint space) marked."""
+    joint, with the task's via points marked where they are joint-space targets (Eq. (17)). A
+    task-space task's via points are the tool's: the joint configurations its IK found for them
+    are not targets of the movement, so none are marked (end_effector_paths shows them)."""
     names = list(task.joint_names)
     types = list(getattr(task.chain, "joint_types", ["revolute"] * len(names)))
     n = len(names)
@@ -129,7 +138,7 @@ def joint_trajectories(task: Any, policies: Mapping[str, Any], path: str | os.Pa
     axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
     demo = task.demonstration
     times = np.asarray(task.grid.times)
-    via = list(task.via_points)
+    via = list(task.via_points) if task.cost_space == "joint" else []
     for d in range(rows * cols):
         ax = axes[d // cols][d % cols]
         if d >= n:
@@ -148,8 +157,10 @@ def joint_trajectories(task: Any, policies: Mapping[str, Any], path: str | os.Pa
     handles = [Line2D([], [], color="black", linestyle="--", label="demonstration")]
     handles += [Line2D([], [], color=_colour(k, i), linewidth=1.6, label=_label(k))
                 for i, k in enumerate(policies)]
-    handles.append(Line2D([], [], marker="o", markerfacecolor="none", markeredgecolor="red",
-                          markeredgewidth=2.0, linestyle="none", label="via point"))
+    if via:
+        handles.append(Line2D([], [], marker="o", markerfacecolor="none",
+                              markeredgecolor="red", markeredgewidth=2.0, linestyle="none",
+                              label="via point"))
     fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=9,
                frameon=False)
     fig.suptitle(title, fontsize=11)
@@ -221,9 +232,23 @@ def end_effector_paths(task: Any, paths: Mapping[str, np.ndarray], path: str | o
     handles, labels = ax.get_legend_handles_labels()
     handles.append(Line2D([], [], marker="o", markersize=5, color="#555555", linestyle="none"))
     labels.append("tip at the via time")
+    # The errors in numbers, under the title: a 3-D view from one side can hide a miss of
+    # 190 mm (issue 27).
+    errors = "\n".join(path_errors_text(ALGORITHM_LABELS.get(k, k), p, steps, targets, end)
+                       for k, p in paths.items())
     ax.legend(handles, labels, loc="best" if planar else "upper left", fontsize=9)
-    ax.set_title(title, fontsize=11)
+    ax.set_title(f"{title}\n{errors}", fontsize=10)
     _save(fig, path)
+
+
+def path_errors_text(label: str, path: np.ndarray, steps: Sequence[int],
+                     targets_mm: Sequence[np.ndarray], end_mm: np.ndarray) -> str:
+    """One line of a path's errors: the tip's distance (mm) from each via point at its time and
+    from the end point at the last step."""
+    p = np.asarray(path) * 1e3
+    via = ", ".join(f"{np.linalg.norm(p[s] - t):.1f}" for s, t in zip(steps, targets_mm))
+    return (f"{label}: " + (f"via {via} mm, " if via else "")
+            + f"end {np.linalg.norm(p[-1] - end_mm):.1f} mm")
 
 
 def _equal_3d(ax, points: np.ndarray) -> None:
@@ -237,9 +262,10 @@ def _equal_3d(ax, points: np.ndarray) -> None:
 
 
 def single_learning_curve(noise_free: Sequence[float], best: Sequence[float] | None,
-                          path: str | os.PathLike, title: str, algorithm: str = "") -> None:
+                          path: str | os.PathLike, title: str, algorithm: str = "",
+                          cost_space: str = "joint") -> None:
     """One run's learning curve: the noise-free cost after p = 0..P updates, and the best
-    roll-out of each iteration, log scale."""
+    roll-out of each iteration, log scale (cost_space as for learning_curves)."""
     fig = Figure(figsize=(8.0, 4.5), layout="constrained")
     ax = fig.add_subplot()
     colour = _colour(algorithm, 0)
@@ -250,7 +276,7 @@ def single_learning_curve(noise_free: Sequence[float], best: Sequence[float] | N
                 linestyle=":", label="best roll-out of the iteration")
     _log_axis(ax)
     ax.set_xlabel("iteration (updates)")
-    ax.set_ylabel("cost, Eq. (17)")
+    ax.set_ylabel(f"cost, {cost_name(cost_space)}")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=9)
     ax.set_title(title, fontsize=11)

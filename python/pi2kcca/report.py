@@ -21,6 +21,7 @@ import numpy as np
 from pi2kcca.executors import init_worker, pool_context
 from pi2kcca.export import export_policy
 from pi2kcca.files import to_jsonable, write_json_atomic, write_text_atomic
+from pi2kcca.output import remove_stale_products
 from pi2kcca.paper import ALGORITHM_LABELS, PAPER_NUMBERS
 from pi2kcca.plan import BASELINE_LABELS, outer_loop_reading
 from pi2kcca.results import write_results
@@ -166,7 +167,7 @@ def _figure_jobs(results: dict[str, Any], output: Path) -> list[tuple[str, dict[
             for b in baselines_of(results)})
         jobs.append(("learning_curves", {
             "path": output / files["learning_curves"],
-            "curves": curves,
+            "curves": curves, "cost_space": results["tasks"][name].get("cost_space", "joint"),
             "title": f"{name}: learning curves{cf('learning_figure')}",
             "subtitle": f"noise-free cost of the mean after each iteration, {repeats} repeats "
                         "per algorithm" + (" and baseline" if baselines_of(results) else "")}))
@@ -184,7 +185,8 @@ def _draw(job: tuple[str, dict[str, Any]]) -> Path:
 
     kind, args = job[0], dict(job[1])
     if kind == "learning_curves":
-        plotting.learning_curves(args["curves"], args["path"], args["title"], args["subtitle"])
+        plotting.learning_curves(args["curves"], args["path"], args["title"], args["subtitle"],
+                                 args["cost_space"])
         return args["path"]
     if kind == "outer_loop":
         plotting.outer_loop_diagnostics(args["statistics"], args["path"], args["title"])
@@ -392,8 +394,9 @@ def task_section(results: dict[str, Any], name: str) -> list[str]:
                      f"{sci(st['median'])} | {sci(st['q1'])} – {sci(st['q3'])} | {via_err} | "
                      f"{st['best_run_end_error_mm']:.2f} |")
     lines += baselines_sentence(results, name)
-    lines += ["", ordering_line(s, "best", "best of the repeats"),
-              ordering_line(s, "median", "median of the repeats")]
+    if s["paper"] is not None:  # the paper's finding, on its own tasks only
+        lines += ["", ordering_line(s, "best", "best of the repeats"),
+                  ordering_line(s, "median", "median of the repeats")]
     caveat = unlike_paper(results, name)
     if caveat:
         lines.append(f"- **Caveat**: this experiment ran {caveat}.")
@@ -536,11 +539,14 @@ def summary_table(results: dict[str, Any]) -> list[str]:
                          f"{rollouts_text(st)} |")
         verdict = {True: "reproduced", False: "not reproduced", None: "not checked"}
         caveat = unlike_paper(results, name)
+        if s["paper"] is None:
+            continue  # not one of the paper's tasks: its ordering is not the paper's to check
         verdicts.append(f"{name}: {verdict[s['ordering_reproduced_best']]} on the best, "
                         f"{verdict[s['ordering_reproduced_median']]} on the median"
                         + (f" (with {caveat})" if caveat else ""))
-    lines += ["", f"The paper's ordering {ORDERING_TEXT} in final cost: "
-              + "; ".join(verdicts) + "."]
+    if verdicts:
+        lines += ["", f"The paper's ordering {ORDERING_TEXT} in final cost: "
+                  + "; ".join(verdicts) + "."]
     if baselines_of(results):
         lines += ["", ("Rows marked *baseline* are pycma's optimisers on the same tasks and "
                        "budget (see each task's section); they are not in the paper's tables "
@@ -840,8 +846,10 @@ def write_all(results: dict[str, Any], output: str | os.PathLike, command: str |
         out["csv"] = write_csv(results, output)
         out["learned"] = write_learned(results, output)
         out["figures"] = figures()
+    remove_stale_products(Path(output), out["figures"], out["learned"])
     out["report"] = [write_report(results, output, command)]
     return out
+
 
 
 def console_summary(results: dict[str, Any]) -> str:

@@ -137,8 +137,12 @@ def aggregate(plan: ExperimentPlan, records: Sequence[RunRecord]) -> dict[str, A
             "algorithms": stats,
             "paper": paper,
             # Of the four algorithms only: the baselines are beside them, not in the ordering.
-            "ordering_reproduced_best": paper_ordering_reproduced(stats, "best"),
-            "ordering_reproduced_median": paper_ordering_reproduced(stats, "median"),
+            # The paper's finding, so checked on the paper's tasks only (issue 27 item 10: it
+            # was printed for the twins and for a user's own tasks).
+            "ordering_reproduced_best": (paper_ordering_reproduced(stats, "best")
+                                         if paper is not None else None),
+            "ordering_reproduced_median": (paper_ordering_reproduced(stats, "median")
+                                           if paper is not None else None),
         }
         if plan.baselines:
             summary[source.name]["baselines"] = {

@@ -11,11 +11,12 @@ import os
 from pathlib import Path
 from typing import Any
 
+from pi2kcca.errors import ExperimentError
 from pi2kcca.export import export_policy
 from pi2kcca.files import write_json_atomic
 from pi2kcca.optimizers import optimizer_info
 from pi2kcca.output import check_output_dir, output_lock
-from pi2kcca.records import RunRecord
+from pi2kcca.records import RunRecord, read_run_record
 
 RUN_FILE = "run.json"
 POLICY_FILES = ("dmp.json", "trajectory.csv", "trajectory.json")
@@ -36,6 +37,31 @@ def task_of_record(record: RunRecord):
         raise ValueError(f"the run's task is named '{record.task}' but is not that preset (its "
                          "task_sha256 differs): give the task")
     return task_of(source)
+
+
+def check_run_folder(folder: str | os.PathLike, spec: Any, force: bool = False) -> None:
+    """Before a run writes ``folder``: ExperimentError (one line) if it holds the run.json of
+    another run (other settings than the RunSpec ``spec``'s: task, algorithm, seed, iterations,
+    options, start), which would be replaced without a word (issue 27: `run --animate` replaced
+    the 1,000-iteration run of the command before it). With ``force``, or a folder without
+    run.json or with this very run's, nothing is said. A run.json that is not a run record is
+    refused too: the folder is not a run folder."""
+    path = Path(folder) / RUN_FILE
+    if force or not path.exists():
+        return
+    record = read_run_record(path)
+    if record is None:
+        raise ExperimentError(f"{path} is not a readable run record: use another --output, or "
+                              "--force to replace it")
+    ours = spec.settings()
+    theirs = record.settings()
+    differs = [k for k in sorted(set(ours) | set(theirs)) if ours.get(k) != theirs.get(k)]
+    if differs:
+        shown = ", ".join(f"its {k} {theirs.get(k)!r}, not {ours.get(k)!r}" for k in differs
+                          if k != "task_sha256")
+        raise ExperimentError(
+            f"{folder} holds another run ({shown or 'another task file'}): use another --output, "
+            "or --force to replace it")
 
 
 def write_run_folder(record: RunRecord, folder: str | os.PathLike, task: Any = None, *,
@@ -83,7 +109,7 @@ def _draw_figures(record: RunRecord, folder: Path, task, info) -> list[str]:
     plotting.single_learning_curve(
         record.learning_curve, record.history.get("best_cost"), folder / FIGURE_FILES[0],
         f"{record.task}, {info.math_label}: learning curve (seed {record.seed}{where})",
-        record.algorithm)
+        record.algorithm, task.cost_space)
     final = task.dmp.rollout(task.grid, record.final_weights)
     plotting.joint_trajectories(task, {record.algorithm: final}, folder / FIGURE_FILES[1],
                                 f"{record.task}: joint trajectories after {updates} "

@@ -26,7 +26,8 @@ import numpy as np
 
 from pi2kcca.errors import ExperimentError
 from pi2kcca.files import to_jsonable, toml_module, write_json_atomic, write_text_atomic
-from pi2kcca.output import check_output_dir, output_lock, remove_temporary_files, write_plan
+from pi2kcca.output import (check_output_dir, check_same_experiment, output_lock,
+                            remove_temporary_files, write_plan)
 from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS
 from pi2kcca.plan import (MAX_ITERATIONS, RunSpec, check_options, derive_seed,
                           optimizer_option_defaults)
@@ -401,12 +402,14 @@ def _random_configs(spaces: dict[str, Any], data: dict[str, Any], check_name):
 def run_sweep(sweep: Sweep, output: str | os.PathLike, executor=None, resume: bool = False,
               retries: int = 1, execute: Callable | None = None,
               on_start=None, on_run=None, on_failure=None,
-              command: str | None = None, on_interrupt=None) -> dict[str, Any]:
+              command: str | None = None, on_interrupt=None,
+              force: bool = False) -> dict[str, Any]:
     """Performs the sweep's runs (each stored under OUTPUT/runs/config-NNN/ as it finishes,
     with ``executors.perform_runs``) and returns the content of sweep.json. Failed runs are
     listed in it, and the configurations they belong to are ranked on the runs that finished.
     Like ``experiment.run_experiment``, it locks the folder, removes temporary files of killed
-    writers and writes OUTPUT/plan.json first (``output.output_status`` reads it)."""
+    writers and writes OUTPUT/plan.json first (``output.output_status`` reads it); a folder of
+    another experiment is refused, or with ``force`` cleared (``output.check_same_experiment``)."""
     from pi2kcca import executors
 
     output = Path(output)
@@ -415,6 +418,7 @@ def run_sweep(sweep: Sweep, output: str | os.PathLike, executor=None, resume: bo
     pairs = [(spec, runs_dir) for spec, runs_dir, _ in jobs]
     with output_lock(output):
         remove_temporary_files(output)
+        check_same_experiment(output, "sweep", pairs, force, resume)
         write_plan(output, "sweep", pairs, {"name": sweep.name, "definition": sweep.definition},
                    command, [sweep.config_id(c) for _, _, c in jobs])
         records, failures = executors.perform_runs(

@@ -166,7 +166,9 @@ def test_summary_matches_the_runs_and_the_paper(small):
                 "average_decline_rate"][task.replace("-", "_")][algorithm]
         best = {a: s["algorithms"][a]["best"] for a in ALGORITHMS}
         expected = best["pi2_cma_kcca"] < best["pi2_kcca"] < best["pi2_cma"] < best["pi2"]
-        assert s["ordering_reproduced_best"] == expected
+        # The paper's ordering is its finding on its own tasks, not checked on the twins
+        # (issue 27 item 10).
+        assert s["ordering_reproduced_best"] == (expected if task in PAPER_TASKS else None)
     with open(output / "summary.csv", newline="") as stream:
         rows = list(csv.DictReader(stream))
     assert len(rows) == len(TASKS) * 4
@@ -187,8 +189,16 @@ def test_report_shows_tables_2_to_5_beside_the_paper(small):
     assert "2.234e8" in report and "7.120e9" in report  # the paper's PI^2 values
     assert "96.5%" in report and "91.5%" in report  # the paper's Table 5
     # the summary; best and median per task
-    assert report.count("The paper's ordering") == 1 + 2 * len(TASKS)
+    # Once in the summary, twice in each paper task's section; never in a twin's (issue 27
+    # item 10: the paper's ordering was printed for tasks that are not the paper's).
+    assert report.count("The paper's ordering") == 1 + 2 * len(PAPER_TASKS)
     for task in TASKS:
+        section = report.split(f"\n## {task}\n")[1].split("\n## ")[0] if (
+            f"\n## {task}\n" in report) else None
+        if task not in PAPER_TASKS:
+            assert results["summary"][task]["ordering_reproduced_best"] is None
+            assert section is not None and "paper's ordering" not in section
+            continue
         verdict = results["summary"][task]["ordering_reproduced_best"]
         assert ("**reproduced**" if verdict else "**not reproduced**") in report
         for figure in ("learning-curves", "joints", "end-effector", "outer-loop"):
@@ -325,6 +335,35 @@ def test_resume_refuses_runs_made_with_other_settings(tmp_path):
     out = reproduce(*args, "--iterations", "4", "-o", str(tmp_path), "--resume")
     assert out.returncode == 2 and out.stderr.count("\n") == 1
     assert "optimiser options sharpness 5.0, not 10.0" in out.stderr
+
+
+def test_reproduce_does_not_mix_two_experiments_in_one_folder(tmp_path, capsys):
+    # Issue 27 item 6: `reproduce --tasks scara-two-via` into the folder of another experiment
+    # replaced its report with a one-task one and left figures that nothing pointed to.
+    out = str(tmp_path)
+    small = ["--algorithms", "pi2", "--repeats", "1", "--iterations", "2", "-o", out, "-q"]
+    assert cli.main(["reproduce", "--tasks", "scara-one-via", *small]) == 0
+    before = {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()}
+    capsys.readouterr()
+    assert cli.main(["reproduce", "--tasks", "scara-two-via", *small]) == 2
+    err = capsys.readouterr().err
+    assert "holds another reproduce (1 of its 1 runs not in this one)" in err
+    assert "--force" in err
+    assert {p: p.read_bytes() for p in tmp_path.rglob("*") if p.is_file()} == before
+    # With --force the other experiment's files go: nothing of scara-one-via is left.
+    assert cli.main(["reproduce", "--tasks", "scara-two-via", *small, "--force"]) == 0
+    left = [p.relative_to(tmp_path).as_posix() for p in tmp_path.rglob("*")]
+    assert left and not [p for p in left if "scara-one-via" in p]
+    assert list(json.loads((tmp_path / "results.json").read_text())["summary"]) == [
+        "scara-two-via"]
+    # A plan that extends the stored one (its runs and more) is the same experiment.
+    assert cli.main(["reproduce", "--tasks", "scara-two-via", "scara-one-via", *small]) == 0
+    # --resume of a smaller plan continues the folder; its report, figures and learned
+    # policies are then the smaller plan's alone (the other runs stay under runs/).
+    assert cli.main(["reproduce", "--tasks", "scara-one-via", *small, "--resume"]) == 0
+    assert not list((tmp_path / "figures").glob("scara-two-via-*"))
+    assert not (tmp_path / "learned" / "scara-two-via").exists()
+    assert (tmp_path / "runs" / "scara-two-via" / "pi2" / "repeat-000.json").is_file()
 
 
 def test_ctrl_c_keeps_finished_runs_and_resume_completes_them(tmp_path):
@@ -545,7 +584,8 @@ def test_a_task_file_can_be_reproduced(tmp_path):
     results = json.loads((out / "results.json").read_text())
     assert results["plan"]["tasks"] == ["my-task"]
     assert results["summary"]["my-task"]["paper"] is None
-    assert "not checked" in (out / "report.md").read_text()
+    # A user's own task is not the paper's: no word of the paper's ordering (issue 27 item 10).
+    assert "paper's ordering" not in (out / "report.md").read_text()
     assert png_size(out / "figures" / "my-task-joints.png")[0] > 0
 
 

@@ -131,11 +131,11 @@ def test_the_runner_keeps_the_names_of_the_documented_workflow():
         assert getattr(experiment, name) is getattr(module, name), name
 
 
-# Issue 24's goal is no module over 600 lines. cli.py (1,390 lines on 2026-12-21) and report.py
-# (about 870) are over it until they are split (a cli/ package, report by concern: issue 24
+# Issue 24's goal is no module over 600 lines. cli.py (1,300 lines on 2026-12-21, its argument
+# types moved to cli_types.py) and report.py (about 890) are over it until they are split (a cli/ package, report by concern: issue 24
 # item 6); they may not grow past these figures, and every other module keeps to the limit.
 LINE_LIMIT = 600
-GRANDFATHERED = {"cli": 1390, "report": 900}
+GRANDFATHERED = {"cli": 1300, "report": 900}
 
 
 def test_no_module_grows_past_its_limit():

@@ -71,6 +71,25 @@ def test_two_runs_into_one_folder_cannot_mix(tmp_path, capsys):
     assert not (folder / "run.json").exists()
 
 
+def test_a_run_does_not_replace_another_run_without_force(tmp_path, capsys):
+    # Issue 27 item 6: `run sawyer-one-via --animate` replaced the 1,000-iteration run the
+    # command before it wrote into the same default folder.
+    folder = str(tmp_path / "run")
+    base = ["run", "scara-one-via", "--algorithm", "pi2", "--seed", "2", "-o", folder,
+            "--quiet", "--no-figures"]
+    assert cli.main([*base, "--iterations", "3"]) == 0
+    first = (tmp_path / "run" / "run.json").read_bytes()
+    capsys.readouterr()
+    assert cli.main([*base, "--iterations", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "holds another run (its iterations 3, not 2)" in err and "--force" in err
+    assert (tmp_path / "run" / "run.json").read_bytes() == first  # untouched
+    # The same run again is not another run; --force replaces another one.
+    assert cli.main([*base, "--iterations", "3"]) == 0
+    assert cli.main([*base, "--iterations", "2", "--force"]) == 0
+    assert read_run_record(tmp_path / "run" / "run.json").iterations == 2
+
+
 def test_the_progress_lines_number_the_mean_after_p_updates(tmp_path, capsys):
     assert cli.main(["run", "scara-one-via", "--algorithm", "pi2", "--seed", "2",
                      "--iterations", "3", "-o", str(tmp_path), "--no-figures"]) == 0
