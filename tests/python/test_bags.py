@@ -23,7 +23,6 @@ from rosbags.rosbag2 import Writer as Writer2
 from rosbags.typesys import Stores, get_typestore
 
 import pi2kcca
-from pi2kcca import cli
 
 KINDS = ["ros1", "ros2-sqlite3", "ros2-mcap"]
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -388,33 +387,24 @@ def test_a_bad_dt_names_the_bag(bags):
 # --- the command line ---------------------------------------------------------------------
 
 
-def run_cli(argv, capsys):
-    try:
-        status = cli.main(argv)
-    except SystemExit as stop:  # argparse's refusals
-        status = stop.code
-    out, err = capsys.readouterr()
-    return status, out, err
-
-
-def test_fit_bag_fits_the_recording_checked_against_a_task(bags, capsys):
-    status, out, err = run_cli(["fit", "--bag", str(bags["ros2-mcap"]), "--task",
-                                "scara-one-via", "--n-basis", "20"], capsys)
+def test_fit_bag_fits_the_recording_checked_against_a_task(bags, cli):
+    status, out, err = cli(["fit", "--bag", str(bags["ros2-mcap"]), "--task",
+                                "scara-one-via", "--n-basis", "20"])
     assert (status, err) == (0, "")
     assert f"fitted to the bag {bags['ros2-mcap']} (/joint_states), dt = 0.01 s, N = 201" in out
     assert "q1: RMS error" in out and "joints and position limits match" in out
 
 
-def test_fit_bag_with_joints_a_window_and_receive_stamps(tmp_path, capsys):
+def test_fit_bag_with_joints_a_window_and_receive_stamps(tmp_path, cli):
     t, q = recording()
     t_all = np.concatenate([t, 2 + np.arange(1, 101) / 100])
     q_all = np.vstack([q, np.repeat(q[-1:], 100, 0)])
     bag = write_bag(tmp_path, "ros1", messages_of(t_all, q_all, extra={"finger": 0.0}),
                     topic="/arm/joint_states")
     save = tmp_path / "dmp.json"
-    status, out, err = run_cli(["fit", "--bag", str(bag), "--topic", "/arm/joint_states",
+    status, out, err = cli(["fit", "--bag", str(bag), "--topic", "/arm/joint_states",
                                 "--joints", "q1,q2", "--end-time", "2", "--stamps", "receive",
-                                "--save", str(save)], capsys)
+                                "--save", str(save)])
     assert (status, err) == (0, "")
     assert "(/arm/joint_states from 0 s to 2 s), dt = 0.01 s, N = 201" in out
     assert pi2kcca.load_dmp_joint_names(str(save)) == ["q1", "q2"]
@@ -434,8 +424,8 @@ def test_fit_bag_with_joints_a_window_and_receive_stamps(tmp_path, capsys):
     (["--joints", "q1", "--start", "0"], "--start describes another demonstration"),
     (["--joints", "q1", "--csv", "d.csv"], "--csv describes another demonstration"),
 ])
-def test_fit_bag_refusals_are_one_line(bags, capsys, argv, words):
-    status, out, err = run_cli(["fit", "--bag", str(bags["ros1"]), *argv], capsys)
+def test_fit_bag_refusals_are_one_line(bags, cli, argv, words):
+    status, out, err = cli(["fit", "--bag", str(bags["ros1"]), *argv])
     assert status == 2 and out == ""
     assert err.count("\n") == 1 and words in err and "Traceback" not in err, err
 
@@ -443,8 +433,8 @@ def test_fit_bag_refusals_are_one_line(bags, capsys, argv, words):
 @pytest.mark.parametrize("flag", [["--topic", "/js"], ["--joints", "q1"],
                                   ["--start-time", "1"], ["--end-time", "1"],
                                   ["--stamps", "header"]])
-def test_bag_flags_without_bag_are_refused(capsys, flag):
-    status, out, err = run_cli(["fit", *flag], capsys)
+def test_bag_flags_without_bag_are_refused(cli, flag):
+    status, out, err = cli(["fit", *flag])
     assert status == 2 and f"{flag[0]} needs --bag" in err and err.count("\n") == 1
 
 

@@ -16,7 +16,6 @@ import re
 import shlex
 import shutil
 import signal
-import struct
 import subprocess
 import sys
 import time
@@ -52,14 +51,6 @@ def comparable(results):
     return out
 
 
-def png_size(path):
-    """(width, height) from a PNG's IHDR chunk; fails unless the file is a PNG."""
-    data = Path(path).read_bytes()
-    assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
-    assert data[12:16] == b"IHDR"
-    return struct.unpack(">II", data[16:24])
-
-
 @pytest.fixture(scope="module")
 def small(tmp_path_factory):
     """`pi2kcca reproduce` of the small configuration with 2 workers, through the command
@@ -70,7 +61,7 @@ def small(tmp_path_factory):
     return output, out, json.loads((output / "results.json").read_text())
 
 
-def test_reproduce_writes_every_promised_file(small):
+def test_reproduce_writes_every_promised_file(small, png_size):
     output, out, _ = small
     for name in ("results.json", "report.md", "summary.csv", "runs.csv", "learning_curves.csv"):
         assert (output / name).stat().st_size > 0, name
@@ -572,7 +563,7 @@ def test_default_plan_is_the_papers_evaluation():
     assert len(plan.runs()) == 480
 
 
-def test_a_task_file_can_be_reproduced(tmp_path):
+def test_a_task_file_can_be_reproduced(tmp_path, png_size):
     text = pi2kcca.preset_toml("scara-one-via").replace(
         'name = "scara-one-via"', 'name = "my-task"')
     assert text.count('name = "my-task"') == 1

@@ -7,8 +7,6 @@ from __future__ import annotations
 import copy
 import json
 import math
-import struct
-from pathlib import Path
 
 import numpy as np
 import pi2kcca
@@ -17,14 +15,6 @@ from pi2kcca import cli, report
 
 TASK = "scara-two-via-task"
 NAN = None  # what results.json holds for NaN (files.to_jsonable)
-
-
-def png_size(path):
-    """(width, height) from a PNG's IHDR chunk; fails unless the file is a PNG."""
-    data = Path(path).read_bytes()
-    assert data[:8] == b"\x89PNG\r\n\x1a\n", f"{path} is not a PNG"
-    assert data[12:16] == b"IHDR"
-    return struct.unpack(">II", data[16:24])
 
 
 def reproduce(output, *extra):
@@ -123,7 +113,7 @@ def test_statistics_without_a_gate_and_without_the_keys():
 # --- reproduce ------------------------------------------------------------------------------
 
 
-def test_reproduce_draws_the_outer_loop_figure_and_its_table(gated):
+def test_reproduce_draws_the_outer_loop_figure_and_its_table(gated, png_size):
     output, results, text = gated
     figure = output / report.figure_paths(TASK)["outer_loop"]
     width, height = png_size(figure)
@@ -142,7 +132,7 @@ def test_reproduce_draws_the_outer_loop_figure_and_its_table(gated):
     assert cells[5] == str(s["predicted"])
 
 
-def test_the_papers_reading_reports_no_gate(paper):
+def test_the_papers_reading_reports_no_gate(paper, png_size):
     output, results, text = paper
     assert results["plan"]["option_overrides"] == pi2kcca.kcca_paper_reading()
     assert png_size(output / report.figure_paths(TASK)["outer_loop"]) == (1210, 770)
