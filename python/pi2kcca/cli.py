@@ -820,9 +820,10 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     start = spec.resolved_start()
     if start != "demonstration":
         where += f", from the {start} warm start"
-    if task.has_actual_robot and not simulated:
-        where += (f", every roll-out on the task's actual robot (its errors drawn from seed "
-                  f"{spec.resolved_robot_seed()}; docs/tasks.md)")
+    if task.has_actual_robot:
+        where += (f", every roll-out {'executed by' if simulated else 'on'} the task's actual "
+                  f"robot (its errors drawn from seed {spec.resolved_robot_seed()}; "
+                  "docs/tasks.md)")
     described = f" ({task.description})" if task.description else ""
     out.text(f"pi2kcca run: {source.name}{described} with {label}, {iterations} "
              f"iterations, seed {args.seed}, lambda_init {exploration:g}{where}")
@@ -846,7 +847,8 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     started = time.perf_counter()
     with output_lock(output):
         # The default: the task's actual robot where its file describes one, else the model.
-        evaluator = (evaluators.MujocoEvaluator(task) if simulated
+        robot_seed = spec.resolved_robot_seed() if task.has_actual_robot else None
+        evaluator = (evaluators.MujocoEvaluator(task, robot_seed=robot_seed) if simulated
                      else evaluators.default_evaluator(task, spec.resolved_robot_seed()))
         with _StopOnCtrlC(out) as stop:
             record = run(spec, evaluator, on_iteration=on_iteration, should_stop=stop.requested,
@@ -1204,7 +1206,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--evaluator", choices=["builtin", "model", "mujoco"], default="model",
                      help="model (or its old name builtin): the task's cost of each DMP "
                      "roll-out on the planning model (default); mujoco: of its motion "
-                     "simulated and tracked in MuJoCo (docs/simulation.md)")
+                     "simulated and tracked in MuJoCo, on the task's actual robot if it has "
+                     "one (docs/simulation.md)")
     _add_output_mode(run)
     run.add_argument("--animate", action="store_true", help="also draw the arm following the "
                      "learned movement, animation.gif (MP4 and options: pi2kcca animate)")

@@ -4,7 +4,8 @@
   cost), computed in C++. The optimisers that can (the paper's four) measure it themselves in
   one C++ call per iteration (``PolicyOptimizer.step``): the fast path.
 - ``MujocoEvaluator``: each roll-out executed on the robot's rigid-body dynamics in MuJoCo,
-  tracked by a controller, and the task's cost of the tracked motion (pi2kcca.simulation).
+  tracked by a controller, and the task's cost of the tracked motion (pi2kcca.simulation): of
+  the planning model, or (``robot_seed``) of the task's actual robot.
 - ``ExternalEvaluator``: a user's function from weight matrices to costs: a robot, another
   simulator, a cost the library does not have. The optimiser asks for K weight matrices and is
   told their costs (ask/tell).
@@ -31,8 +32,9 @@ import pi2kcca
 
 
 class Evaluator(Protocol):
-    name: str  # "model", "mujoco" or "external" (RunRecord.evaluator)
+    name: str  # "model", "robot", "mujoco" or "external" (RunRecord.evaluator)
     cost: Any  # a C++ Cost the optimiser may measure roll-outs with itself, or None
+    robot_seed: int | None  # the seed of the actual robot that executes the roll-outs, or None
 
     def costs(self, weights: np.ndarray) -> np.ndarray:
         """The costs of B weight matrices (B, D, M): (B,) totals, or (B, N) per time step."""
@@ -56,6 +58,7 @@ class ModelEvaluator:
     and joints (the robot evaluator's)."""
 
     name = "model"
+    robot_seed = None
 
     def __init__(self, task, cost=None):
         self.task = task
@@ -80,29 +83,57 @@ class ModelEvaluator:
 
 class MujocoEvaluator:
     """Each roll-out executed in MuJoCo (pi2kcca.simulation.Simulator): the task's cost of the
-    simulated, tracked motion. Success is measured on the commanded movement (the model's
-    kinematics), the final movement's simulation is reported beside it."""
+    simulated, tracked motion.
+
+    With ``robot_seed`` (a task with an actual robot, [robot.actual]), MuJoCo executes the
+    task's actual robot of that seed (``task.actual_robot(robot_seed)``, as RobotEvaluator):
+    its calibration errors in the model, its dynamics, the tracking controller (which knows
+    only the planning model) and the effort limits; the cost, the success and ``measure`` are
+    of what the simulated robot did (the forward kinematics of the simulated joints on the
+    actual robot). Without it, MuJoCo simulates the planning model, success is measured on the
+    commanded movement (the model's kinematics), and the final movement's simulation is
+    reported beside it."""
 
     name = "mujoco"
     cost = None
 
-    def __init__(self, task, controller=None, threads: int | None = None):
+    def __init__(self, task, controller=None, threads: int | None = None, *,
+                 robot_seed: int | None = None, contacts: bool = False, package_paths=()):
         from pi2kcca.simulation import Simulator
 
         self.task = task
-        self.simulator = Simulator(task, controller, threads)
+        self.robot = None if robot_seed is None else task.actual_robot(robot_seed)
+        self.simulator = Simulator(task, controller, threads, robot=self.robot,
+                                   contacts=contacts, package_paths=package_paths)
         self.last_simulation = None  # the SimulationReport of the last report()
+
+    @property
+    def robot_seed(self) -> int | None:
+        return None if self.robot is None else int(self.robot.seed)
 
     def costs(self, weights: np.ndarray) -> np.ndarray:
         return self.simulator.costs(weights)
 
+    def measure(self, weights: np.ndarray):
+        """The simulated robot's tool at the via times (.via, (V, 3)) and the end (.end, (3,)),
+        m, for the DMP's movement with weights (D, M)."""
+        return self.simulator.measure(weights)
+
     def success_tracker(self, n_rollouts: int):
-        return pi2kcca.SuccessTracker(self.task, n_rollouts)
+        if self.robot is None:
+            return pi2kcca.SuccessTracker(self.task, n_rollouts)
+        return TipErrorTracker(self.simulator.tip_errors, n_rollouts)
 
     def report(self, weights: np.ndarray):
         movement = self.task.dmp.rollout(self.task.grid, weights)
         self.last_simulation = self.simulator.simulate(movement)
-        return self.task.evaluate(movement), self.last_simulation.to_dict()
+        measured = self.last_simulation.to_dict()
+        if self.robot is None:
+            return self.task.evaluate(movement), measured
+        planned = self.task.tip_errors(np.asarray(weights, dtype=float))
+        measured.update(model_via_errors_mm=[float(e) for e in planned.via_mm],
+                        model_end_error_mm=float(planned.end_mm))
+        return self.last_simulation.report, measured
 
 
 class ExternalEvaluator:
@@ -113,6 +144,7 @@ class ExternalEvaluator:
 
     name = "external"
     cost = None
+    robot_seed = None
 
     def __init__(self, task, cost_fn: Callable[[np.ndarray], Any],
                  success_tracker: Callable[[int], Any] | None = None):
@@ -187,6 +219,10 @@ class RobotEvaluator:
         self.robot = task.actual_robot(seed)
         self.cost = self.robot.cost
         self._on_robot = ModelEvaluator(task, self.cost)
+
+    @property
+    def robot_seed(self) -> int:
+        return int(self.robot.seed)
 
     def costs(self, weights: np.ndarray) -> np.ndarray:
         return self._on_robot.costs(weights)

@@ -135,7 +135,7 @@ def run(spec: RunSpec, evaluator: Evaluator | None = None, *,
         pi2kcca_version=pi2kcca.__version__,
         evaluator=evaluator.name,
         start=None if start in ("demonstration", "given") else start,
-        robot_seed=int(evaluator.robot.seed) if evaluator.name == "robot" else None,
+        robot_seed=evaluator.robot_seed,
         interrupted_after_iteration=stopped, stopped_at_success=succeeded,
         measured=to_jsonable(measured) if measured is not None else None)
 

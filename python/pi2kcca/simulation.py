@@ -31,6 +31,7 @@ from typing import Any, Callable
 import numpy as np
 
 import pi2kcca
+from pi2kcca.mujoco_model import robot_spec
 
 INSTALL_HINT = ("the simulation needs MuJoCo: pip install 'pi2kcca[simulation]' (or pip install "
                 "mujoco)")
@@ -103,6 +104,15 @@ def _violation_dict(v) -> dict[str, Any]:
             "description": v.describe()}
 
 
+@dataclass(frozen=True)
+class ToolPositions:
+    """Where the tool was: at each via point's time (V, 3) and at the end (3,), m in the task's
+    base frame (the fields of pi2kcca.ToolPositions, ActualRobot.measure's)."""
+
+    via: np.ndarray
+    end: np.ndarray
+
+
 @dataclass
 class SimulationReport:
     """What the simulated, tracked movement achieves: like TaskReport (the same via and end
@@ -127,6 +137,11 @@ class SimulationReport:
     joint_limit_violations: list[Any] = field(default_factory=list)
     velocity_limit_violations: list[Any] = field(default_factory=list)
     controller: Controller = field(default_factory=Controller)
+    # What was simulated (Simulator.describe): the planning model or the actual robot, contacts.
+    simulated: str = "the planning model, no contacts"
+    contacts: bool = False
+    # The TaskReport of the tracked motion, its tool measured on the simulated robot.
+    report: Any = field(default=None, repr=False)
     # The tracked motion on the task's grid (N, n): positions, velocities, accelerations.
     positions: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
     velocities: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
@@ -159,11 +174,12 @@ class SimulationReport:
                            "damping_ratio": self.controller.damping_ratio,
                            "timestep_s": self.controller.timestep,
                            "saturate": self.controller.saturate},
+            "simulated": self.simulated, "contacts": self.contacts,
         }
 
     def summary(self) -> str:
-        lines = [(f"simulated (MuJoCo, {1 / self.controller.timestep:g} Hz computed torque): "
-                  f"cost J = {self.cost:.4e}")]
+        lines = [(f"simulated (MuJoCo, {1 / self.controller.timestep:g} Hz computed torque; "
+                  f"{self.simulated}): cost J = {self.cost:.4e}")]
         lines += [f"via point {i + 1}: {e:.3f} mm from target ({d:.3f} mm from the planned "
                   "movement's tool)"
                   for i, (e, d) in enumerate(zip(self.via_errors_mm,
@@ -190,31 +206,24 @@ class SimulationReport:
                 f"within_effort_limits={self.within_effort_limits!r})")
 
 
-def _quat_axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
-    a = axis / np.linalg.norm(axis)
-    return np.concatenate([[math.cos(angle / 2)], math.sin(angle / 2) * a])
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
-
-
-def _quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return _quat_mul(_quat_mul(q, np.concatenate([[0.0], v])), q * [1, -1, -1, -1])[1:]
-
-
 class Simulator:
     """The task's robot in MuJoCo with the computed-torque controller: build once, then
     ``simulate(trajectory)`` or ``costs(weights)`` as often as needed. threads: for batches
     (default: the CPUs, at most 8)."""
 
-    def __init__(self, task, controller: Controller | None = None, threads: int | None = None):
+    def __init__(self, task, controller: Controller | None = None, threads: int | None = None,
+                 *, robot=None, contacts: bool = False, package_paths=()):
         mujoco = _mujoco()
         self.task = task
         self.controller = controller or Controller()
+        self.robot = robot
+        self.contacts = bool(contacts)
+        self.package_paths = tuple(str(p) for p in package_paths)
+        if robot is not None and robot.task.name != task.name:
+            raise ValueError(f"robot is task '{robot.task.name}''s actual robot, not task "
+                             f"'{task.name}''s")
+        # What measures the tool: the actual robot's kinematics, or the model's.
+        self.kinematics = task if robot is None else robot
         grid = task.grid
         ratio = grid.dt / self.controller.timestep
         self.substeps = round(ratio)
@@ -222,19 +231,22 @@ class Simulator:
             raise ValueError(f"the task's time step {grid.dt} s must be a whole multiple of the "
                              f"controller's timestep {self.controller.timestep} s")
         self.n_steps = grid.n_steps
-        self.model = self._build_model(mujoco)
+        # The plant (what moves: the actual robot, if one is given) and the controller's model
+        # (what the controller knows: the planning model), for the feed-forward and the gains.
+        self.model = self._build_model(mujoco, robot)
+        self.controller_model = self.model if robot is None else self._build_model(mujoco, None)
         self._mujoco = mujoco
         n = task.n_joints
         self.n = n
         self.threads = max(1, min(8, threads or os.cpu_count() or 1))
         self._datas = [mujoco.MjData(self.model) for _ in range(self.threads)]
-        self._inverse = mujoco.MjData(self.model)
+        self._inverse = mujoco.MjData(self.controller_model)
         # Gains from the mass matrix's diagonal at the start configuration.
         d = self._inverse
         d.qpos[:] = task.start_q
-        mujoco.mj_forward(self.model, d)
-        full = np.zeros((self.model.nv, self.model.nv))
-        mujoco.mj_fullM(self.model, d, full)
+        mujoco.mj_forward(self.controller_model, d)
+        full = np.zeros((self.controller_model.nv, self.controller_model.nv))
+        mujoco.mj_fullM(self.controller_model, d, full)
         w = 2 * math.pi * self.controller.frequency_hz
         self.kp = np.diag(full) * w * w
         self.kv = 2 * self.controller.damping_ratio * np.diag(full) * w
@@ -245,42 +257,10 @@ class Simulator:
         types = list(task.chain.joint_types)
         self.torque_units = ["N" if t == "prismatic" else "N m" for t in types]
 
-    def _urdf_text(self) -> str:
-        # The task file names its robot: a built-in one or a URDF file beside it.
-        import tomllib
-
-        robot = tomllib.loads(self.task.toml).get("robot", {}) if self.task.toml else {}
-        if "urdf" in robot:
-            path = Path(robot["urdf"])
-            if not path.is_absolute():
-                path = Path(self.task.source).parent / path
-            return path.read_text()
-        return pi2kcca.builtin_robot_urdf(self.task.robot.name)
-
-    def _build_model(self, mujoco):
+    def _build_model(self, mujoco, robot):
         task = self.task
-        spec = mujoco.MjSpec.from_string(self._urdf_text())
         names = list(task.joint_names)
-        locked = dict(task.chain.fixed_joints)
-        # The chain's locked joints are welded at their values: the joint goes, and its
-        # motion at that value moves into the body's pose. (Joints outside the chain are
-        # welded at 0.)
-        for joint in list(spec.joints):
-            if joint.name in names:
-                continue
-            value = float(locked.get(joint.name, 0.0))
-            body = joint.parent
-            axis = np.array(joint.axis, dtype=float)
-            if joint.type == mujoco.mjtJoint.mjJNT_HINGE:
-                body.quat = _quat_mul(np.array(body.quat), _quat_axis_angle(axis, value))
-            elif joint.type == mujoco.mjtJoint.mjJNT_SLIDE:
-                body.pos = np.array(body.pos) + _quat_rotate(np.array(body.quat), axis * value)
-            spec.delete(joint)
-        # A site at the tool's frame (its body may be fused into its parent's).
-        tip = spec.body(task.chain.tip_link)
-        if tip is None:
-            raise ValueError(f"the MuJoCo model has no body '{task.chain.tip_link}'")
-        tip.add_site(name="tip")
+        spec, where = robot_spec(mujoco, task, robot, self.contacts, self.package_paths)
         spec.option.timestep = self.controller.timestep
         # Implicit in the velocity terms (damping, the velocity actuators): stable at 1 kHz.
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
@@ -308,7 +288,10 @@ class Simulator:
             for name in names:
                 spec.add_sensor(name=f"{name}_{suffix}", type=kind,
                                 objtype=mujoco.mjtObj.mjOBJ_JOINT, objname=name)
-        model = spec.compile()
+        try:
+            model = spec.compile()
+        except ValueError as error:
+            raise ValueError(f"MuJoCo could not load {where}: {error}") from None
         moving = [model.joint(i).name for i in range(model.njnt)]
         if moving != names:
             raise ValueError(f"the MuJoCo model's joints {moving} are not the chain's {names}")
@@ -322,7 +305,7 @@ class Simulator:
     def _controls(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """The control inputs (nstep, 3 n) at 1 kHz of a reference on the task's grid
         (N, n each)."""
-        mujoco, model, d = self._mujoco, self.model, self._inverse
+        mujoco, model, d = self._mujoco, self.controller_model, self._inverse
         N, n, r = self.n_steps, self.n, self.substeps
         tau = np.empty((N, n))
         for i in range(N):
@@ -410,10 +393,12 @@ class Simulator:
         q, qd, qdd, forcing = self._reference(trajectory)
         sensors = self._run([(q, qd, qdd)])[0]
         pos, vel, acc, torques = self._tracked(sensors)
-        report = self.task.evaluate({"positions": pos, "velocities": vel,
-                                     "accelerations": acc, "forcing": forcing})
-        tip = self.task.end_effector_path(pos)
-        wanted = self.task.end_effector_path(q)
+        report = self.kinematics.evaluate({"positions": pos, "velocities": vel,
+                                           "accelerations": acc, "forcing": forcing})
+        # The tool (on the simulated robot) against where the commanded joints put it on the
+        # same robot: what tracking adds, apart from any gap between robot and model.
+        tip = self.kinematics.end_effector_path(pos)
+        wanted = self.kinematics.end_effector_path(q)
         gap = 1000 * np.linalg.norm(tip - wanted, axis=1)  # mm, per grid point
         efforts = self._effort_limits()
         return SimulationReport(
@@ -428,7 +413,16 @@ class Simulator:
             torque_violations=self._torque_violations(torques, efforts),
             joint_limit_violations=list(report.joint_limit_violations),
             velocity_limit_violations=list(report.velocity_limit_violations),
-            controller=self.controller, positions=pos, velocities=vel, accelerations=acc)
+            controller=self.controller, simulated=self.describe(), contacts=self.contacts,
+            report=report, positions=pos, velocities=vel, accelerations=acc)
+
+    def describe(self) -> str:
+        """What is simulated: the planning model or the actual robot, and the contacts."""
+        robot = ("the planning model" if self.robot is None else
+                 f"the task's actual robot (errors drawn from seed {self.robot.seed})")
+        contacts = ("contacts between links except neighbours" if self.contacts else
+                    "no contacts")
+        return f"{robot}, {contacts}"
 
     def _torque_violations(self, torques: np.ndarray, efforts: list[float]):
         h = self.controller.timestep
@@ -446,9 +440,9 @@ class Simulator:
                     (stop - 1) * h, worst * h, value, limit, abs(value) - limit))
         return out
 
-    def costs(self, weights: np.ndarray) -> np.ndarray:
-        """J of the task's cost on the simulated, tracked motion of each policy (K, D, M):
-        the DMP's movement with those weights, tracked by the controller. (K,)"""
+    def _tracked_movements(self, weights: np.ndarray) -> list[dict[str, np.ndarray]]:
+        """The simulated, tracked motion (N, n arrays, with the policy's forcing) of the DMP's
+        movement with each of the weights (K, D, M)."""
         w = np.asarray(weights, dtype=float)
         task = self.task
         rollout = pi2kcca.DmpRollout(task.dmp, task.grid, w.shape[0])
@@ -456,14 +450,38 @@ class Simulator:
         pos, vel, acc, forcing = (rollout.positions, rollout.velocities, rollout.accelerations,
                                   rollout.forcing)
         sensors = self._run([(pos[k], vel[k], acc[k]) for k in range(w.shape[0])])
-        out = np.empty(w.shape[0])
+        out = []
         for k in range(w.shape[0]):
             p, v, a, _ = self._tracked(sensors[k])
-            out[k] = task.evaluate({"positions": p, "velocities": v, "accelerations": a,
-                                    "forcing": forcing[k]}).cost
+            out.append({"positions": p, "velocities": v, "accelerations": a,
+                        "forcing": forcing[k]})
         return out
 
+    def costs(self, weights: np.ndarray) -> np.ndarray:
+        """J of the task's cost on the simulated, tracked motion of each policy (K, D, M):
+        the DMP's movement with those weights, tracked by the controller, its tool measured on
+        the simulated robot. (K,)"""
+        return np.array([self.kinematics.evaluate(m).cost
+                         for m in self._tracked_movements(weights)])
 
-def simulate(task, trajectory, controller: Controller | None = None) -> SimulationReport:
-    """The SimulationReport of a trajectory on the task's grid, tracked in MuJoCo."""
-    return Simulator(task, controller, threads=1).simulate(trajectory)
+    def tip_errors(self, weights: np.ndarray):
+        """TipErrors (via_mm, end_mm, within_tolerances) of the simulated movement of the
+        DMP with weights (D, M), the tool measured on the simulated robot."""
+        movement = self._tracked_movements(np.asarray(weights, dtype=float)[None])[0]
+        return self.kinematics.tip_errors(movement)
+
+    def measure(self, weights: np.ndarray) -> ToolPositions:
+        """Where the simulated robot's tool was at the via times and at the end (m, the task's
+        frame) for the DMP's movement with weights (D, M): the forward kinematics of the
+        simulated joints on the simulated robot (RobotEvaluator.measure's ToolPositions)."""
+        movement = self._tracked_movements(np.asarray(weights, dtype=float)[None])[0]
+        path = self.kinematics.end_effector_path(movement["positions"])
+        steps = [v.step for v in self.task.via_points]
+        return ToolPositions(via=path[steps].reshape(len(steps), 3), end=path[-1].copy())
+
+def simulate(task, trajectory, controller: Controller | None = None, *, robot=None,
+             contacts: bool = False, package_paths=()) -> SimulationReport:
+    """The SimulationReport of a trajectory on the task's grid, tracked in MuJoCo (robot: an
+    ActualRobot of the task to simulate instead of the planning model)."""
+    return Simulator(task, controller, threads=1, robot=robot, contacts=contacts,
+                     package_paths=package_paths).simulate(trajectory)
