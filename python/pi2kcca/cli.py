@@ -797,6 +797,9 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
                                                          else task.iterations),
                                       args.max_rollouts, rollouts_per_iteration(options))
     simulated = args.evaluator == "mujoco"
+    if not simulated and (args.contacts or args.package_path):
+        raise UserError(f"{'--contacts' if args.contacts else '--package-path'} is an option of "
+                        "the MuJoCo model: it needs --evaluator mujoco")
     if simulated:
         _simulator_module()  # before anything else: say now if MuJoCo is missing
     differences = preset_differences(source)
@@ -848,8 +851,11 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     with output_lock(output):
         # The default: the task's actual robot where its file describes one, else the model.
         robot_seed = spec.resolved_robot_seed() if task.has_actual_robot else None
-        evaluator = (evaluators.MujocoEvaluator(task, robot_seed=robot_seed) if simulated
-                     else evaluators.default_evaluator(task, spec.resolved_robot_seed()))
+        evaluator = (evaluators.MujocoEvaluator(task, robot_seed=robot_seed,
+                                                contacts=args.contacts,
+                                                package_paths=args.package_path)
+                     if simulated else
+                     evaluators.default_evaluator(task, spec.resolved_robot_seed()))
         with _StopOnCtrlC(out) as stop:
             record = run(spec, evaluator, on_iteration=on_iteration, should_stop=stop.requested,
                          until_success=args.until_success, task=task)
@@ -928,6 +934,18 @@ def _simulator_module():
     return simulation
 
 
+def _add_model_options(parser: argparse.ArgumentParser) -> None:
+    """The MuJoCo model's options of `simulate` and `run --evaluator mujoco`."""
+    parser.add_argument("--contacts", action="store_true",
+                        help="MuJoCo: simulate contacts between the robot's links (their URDF "
+                        "collision geometry; neighbouring links excluded); default: none, a "
+                        "free arm (docs/simulation.md)")
+    parser.add_argument("--package-path", action="append", default=[], metavar="DIR",
+                        help="MuJoCo: a folder to look for the URDF's package:// meshes in: the "
+                        "package itself or a folder holding it (repeatable; then "
+                        "ROS_PACKAGE_PATH and the folders above the URDF)")
+
+
 def _simulate(args: argparse.Namespace, argv: list[str]) -> int:
     """`simulate RUN_DIR`: the learned movement of a run, tracked in MuJoCo."""
     import json
@@ -954,7 +972,13 @@ def _simulate(args: argparse.Namespace, argv: list[str]) -> int:
                         f"basis functions; task {task.name} has {task.dmp.n_dofs} and "
                         f"{task.dmp.n_basis}")
     controller = simulation.Controller(frequency_hz=args.frequency, saturate=args.saturate)
-    result = simulation.simulate(task, task.dmp.rollout(task.grid, dmp.weights), controller)
+    # A run on a task's actual robot is simulated on that robot (the run's robot seed).
+    robot_seed = json.loads((folder / "run.json").read_text()).get("robot_seed")
+    robot = (task.actual_robot(int(robot_seed))
+             if task.has_actual_robot and isinstance(robot_seed, int) else None)
+    result = simulation.simulate(task, task.dmp.rollout(task.grid, dmp.weights), controller,
+                                 robot=robot, contacts=args.contacts,
+                                 package_paths=args.package_path)
     write_json_atomic(folder / "simulation.json", result.to_dict())
     if args.json:
         print(json.dumps(result.to_dict()))
@@ -1208,6 +1232,7 @@ def build_parser() -> argparse.ArgumentParser:
                      "roll-out on the planning model (default); mujoco: of its motion "
                      "simulated and tracked in MuJoCo, on the task's actual robot if it has "
                      "one (docs/simulation.md)")
+    _add_model_options(run)
     _add_output_mode(run)
     run.add_argument("--animate", action="store_true", help="also draw the arm following the "
                      "learned movement, animation.gif (MP4 and options: pi2kcca animate)")
@@ -1257,6 +1282,7 @@ def build_parser() -> argparse.ArgumentParser:
                           "task file), when the folder does not identify it (default: the task "
                           "of run.json)")
     simulate.add_argument("--json", action="store_true", help="print the report as JSON")
+    _add_model_options(simulate)
     simulate.set_defaults(handler=_simulate)
 
     tasks = commands.add_parser("tasks", help="the preset tasks; `tasks show NAME` prints one",

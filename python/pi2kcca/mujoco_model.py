@@ -140,20 +140,41 @@ def resolve_mesh(filename: str, urdf_path: Path | None, package_paths=()) -> tup
     return (path if path.is_file() else None), str(path)
 
 
-def urdf_for_mujoco(text: str, urdf_path: Path | None, contacts: bool,
-                    package_paths=()) -> str:
+def _moving_links(root: ET.Element, moving_joints) -> set[str]:
+    """The URDF's links that one of the moving joints moves (the joint's child and below)."""
+    children: dict[str, list[str]] = {}
+    todo = []  # the moving joints' children
+    for joint in root.iter("joint"):
+        parent, child = joint.find("parent"), joint.find("child")
+        if parent is not None and child is not None:
+            children.setdefault(parent.get("link", ""), []).append(child.get("link", ""))
+            if joint.get("name") in moving_joints:
+                todo.append(child.get("link", ""))
+    out: set[str] = set()
+    while todo:
+        link = todo.pop()
+        if link not in out:
+            out.add(link)
+            todo += children.get(link, [])
+    return out
+
+
+def urdf_for_mujoco(text: str, urdf_path: Path | None, contacts: bool, package_paths=(),
+                    moving_joints=()) -> str:
     """The URDF as MuJoCo should read it (see the top of this file): visual geometry dropped,
-    collision geometry kept only where it is simulated, mesh paths made absolute. A mesh that
-    is needed and not found is a ValueError naming the URDF, the link, the mesh and a fix."""
+    collision geometry kept only where it is simulated (with contacts, or on a link that one of
+    moving_joints moves and that has no <inertial>), mesh paths made absolute. A mesh that is
+    needed and not found is a ValueError naming the URDF, the link, the mesh and a fix."""
     where = str(urdf_path) if urdf_path is not None else "the robot's URDF"
     try:
         root = ET.fromstring(text)
     except ET.ParseError as error:
         raise ValueError(f"{where} is not valid XML: {error}") from None
+    moving = _moving_links(root, set(moving_joints))
     for link in root.iter("link"):
         for visual in link.findall("visual"):
             link.remove(visual)
-        if not contacts and link.find("inertial") is not None:
+        if not contacts and (link.find("inertial") is not None or link.get("name") not in moving):
             for collision in link.findall("collision"):
                 link.remove(collision)
         for mesh in link.iter("mesh"):
@@ -247,7 +268,8 @@ def robot_spec(mujoco, task, robot=None, contacts: bool = False, package_paths=(
     text, path = urdf_of(task)
     where = str(path) if path is not None else f"the built-in robot '{task.robot.name}'"
     try:
-        spec = mujoco.MjSpec.from_string(urdf_for_mujoco(text, path, contacts, package_paths))
+        spec = mujoco.MjSpec.from_string(urdf_for_mujoco(text, path, contacts, package_paths,
+                                                         task.joint_names))
     except ValueError as error:
         if "MuJoCo" in str(error) or str(where) in str(error):
             raise
