@@ -797,9 +797,6 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
                                                          else task.iterations),
                                       args.max_rollouts, rollouts_per_iteration(options))
     simulated = args.evaluator == "mujoco"
-    if not simulated and (args.contacts or args.package_path):
-        raise UserError(f"{'--contacts' if args.contacts else '--package-path'} is an option of "
-                        "the MuJoCo model: it needs --evaluator mujoco")
     if simulated:
         _simulator_module()  # before anything else: say now if MuJoCo is missing
     differences = preset_differences(source)
@@ -823,10 +820,9 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     start = spec.resolved_start()
     if start != "demonstration":
         where += f", from the {start} warm start"
-    if task.has_actual_robot:
-        where += (f", every roll-out {'executed by' if simulated else 'on'} the task's actual "
-                  f"robot (its errors drawn from seed {spec.resolved_robot_seed()}; "
-                  "docs/tasks.md)")
+    if task.has_actual_robot:  # simulated or not
+        where += (f", every roll-out on the task's actual robot (its errors drawn from seed "
+                  f"{spec.resolved_robot_seed()}; docs/tasks.md)")
     described = f" ({task.description})" if task.description else ""
     out.text(f"pi2kcca run: {source.name}{described} with {label}, {iterations} "
              f"iterations, seed {args.seed}, lambda_init {exploration:g}{where}")
@@ -851,11 +847,8 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     with output_lock(output):
         # The default: the task's actual robot where its file describes one, else the model.
         robot_seed = spec.resolved_robot_seed() if task.has_actual_robot else None
-        evaluator = (evaluators.MujocoEvaluator(task, robot_seed=robot_seed,
-                                                contacts=args.contacts,
-                                                package_paths=args.package_path)
-                     if simulated else
-                     evaluators.default_evaluator(task, spec.resolved_robot_seed()))
+        evaluator = (evaluators.MujocoEvaluator(task, robot_seed=robot_seed) if simulated
+                     else evaluators.default_evaluator(task, spec.resolved_robot_seed()))
         with _StopOnCtrlC(out) as stop:
             record = run(spec, evaluator, on_iteration=on_iteration, should_stop=stop.requested,
                          until_success=args.until_success, task=task)
@@ -934,22 +927,8 @@ def _simulator_module():
     return simulation
 
 
-def _add_model_options(parser: argparse.ArgumentParser) -> None:
-    """The MuJoCo model's options of `simulate` and `run --evaluator mujoco`."""
-    parser.add_argument("--contacts", action="store_true",
-                        help="MuJoCo: simulate contacts between the robot's links (their URDF "
-                        "collision geometry; neighbouring links excluded); default: none, a "
-                        "free arm (docs/simulation.md)")
-    parser.add_argument("--package-path", action="append", default=[], metavar="DIR",
-                        help="MuJoCo: a folder to look for the URDF's package:// meshes in: the "
-                        "package itself or a folder holding it (repeatable; then "
-                        "ROS_PACKAGE_PATH and the folders above the URDF)")
-
-
 def _simulate(args: argparse.Namespace, argv: list[str]) -> int:
     """`simulate RUN_DIR`: the learned movement of a run, tracked in MuJoCo."""
-    import json
-
     from pi2kcca.files import write_json_atomic
     from pi2kcca.runs import task_of_run_folder
 
@@ -966,19 +945,9 @@ def _simulate(args: argparse.Namespace, argv: list[str]) -> int:
     # The same lookup as `animate`: an edited copy of a preset that kept its name is not
     # simulated as the preset.
     task = task_of_run_folder(folder, task_name, args.task)
-    dmp = pi2kcca.Dmp.load(str(folder / "dmp.json"))
-    if (dmp.n_dofs, dmp.n_basis) != (task.dmp.n_dofs, task.dmp.n_basis):
-        raise UserError(f"{folder / 'dmp.json'} has {dmp.n_dofs} joints and {dmp.n_basis} "
-                        f"basis functions; task {task.name} has {task.dmp.n_dofs} and "
-                        f"{task.dmp.n_basis}")
     controller = simulation.Controller(frequency_hz=args.frequency, saturate=args.saturate)
-    # A run on a task's actual robot is simulated on that robot (the run's robot seed).
-    robot_seed = json.loads((folder / "run.json").read_text()).get("robot_seed")
-    robot = (task.actual_robot(int(robot_seed))
-             if task.has_actual_robot and isinstance(robot_seed, int) else None)
-    result = simulation.simulate(task, task.dmp.rollout(task.grid, dmp.weights), controller,
-                                 robot=robot, contacts=args.contacts,
-                                 package_paths=args.package_path)
+    result = simulation.simulate_run_folder(folder, task, controller, contacts=args.contacts,
+                                            package_paths=args.package_path)
     write_json_atomic(folder / "simulation.json", result.to_dict())
     if args.json:
         print(json.dumps(result.to_dict()))
@@ -1232,7 +1201,6 @@ def build_parser() -> argparse.ArgumentParser:
                      "roll-out on the planning model (default); mujoco: of its motion "
                      "simulated and tracked in MuJoCo, on the task's actual robot if it has "
                      "one (docs/simulation.md)")
-    _add_model_options(run)
     _add_output_mode(run)
     run.add_argument("--animate", action="store_true", help="also draw the arm following the "
                      "learned movement, animation.gif (MP4 and options: pi2kcca animate)")
@@ -1282,7 +1250,10 @@ def build_parser() -> argparse.ArgumentParser:
                           "task file), when the folder does not identify it (default: the task "
                           "of run.json)")
     simulate.add_argument("--json", action="store_true", help="print the report as JSON")
-    _add_model_options(simulate)
+    simulate.add_argument("--contacts", action="store_true", help="contacts between the "
+                          "links, neighbours excluded (default: none; docs/simulation.md)")
+    simulate.add_argument("--package-path", action="append", default=[], metavar="DIR",
+                          help="a folder of the URDF's package:// packages (repeatable)")
     simulate.set_defaults(handler=_simulate)
 
     tasks = commands.add_parser("tasks", help="the preset tasks; `tasks show NAME` prints one",

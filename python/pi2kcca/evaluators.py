@@ -34,7 +34,11 @@ import pi2kcca
 class Evaluator(Protocol):
     name: str  # "model", "robot", "mujoco" or "external" (RunRecord.evaluator)
     cost: Any  # a C++ Cost the optimiser may measure roll-outs with itself, or None
-    robot_seed: int | None  # the seed of the actual robot that executes the roll-outs, or None
+
+    @property
+    def robot_seed(self) -> int | None:
+        """The seed of the actual robot that executes the roll-outs (RunRecord.robot_seed), or
+        None."""
 
     def costs(self, weights: np.ndarray) -> np.ndarray:
         """The costs of B weight matrices (B, D, M): (B,) totals, or (B, N) per time step."""
@@ -105,7 +109,7 @@ class MujocoEvaluator:
         self.robot = None if robot_seed is None else task.actual_robot(robot_seed)
         self.simulator = Simulator(task, controller, threads, robot=self.robot,
                                    contacts=contacts, package_paths=package_paths)
-        self.last_simulation = None  # the SimulationReport of the last report()
+        self.last_simulation: Any = None  # the SimulationReport of the last report()
 
     @property
     def robot_seed(self) -> int | None:

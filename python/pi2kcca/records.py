@@ -118,7 +118,8 @@ class RunRecord:
     # Where the run started when not at the demonstration's DMP: "model" or "kinematic", a warm
     # start (pi2kcca.starts); None for the demonstration, as in the paper.
     start: str | None = None
-    # The draw of the task's actual robot that executed the roll-outs (evaluator "robot").
+    # The draw of the task's actual robot that executed the roll-outs (evaluator "robot", or
+    # "mujoco" on a task with an actual robot).
     robot_seed: int | None = None
     # Set when the run ended early: Ctrl-C after that many updates, or --until-success.
     interrupted_after_iteration: int | None = None

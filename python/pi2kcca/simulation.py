@@ -8,7 +8,11 @@ joint against its URDF effort limit, and the velocity-limit violations of the tr
 for learning with the simulator in the loop (``learn``).
 
 The model is MuJoCo's import of the task's URDF (inertias, damping and friction from it), with
-the chain's locked joints welded at their values. The controller (computed torque):
+the chain's locked joints welded at their values, no contacts unless asked, and, given an
+ActualRobot (``robot``), that robot's calibration errors: pi2kcca.mujoco_model builds it. With
+an actual robot the controller's feed-forward and gains come from the planning model (what the
+controller knows), the tool is measured by the actual robot's kinematics (``measure``,
+``tip_errors``, the cost). The controller (computed torque):
 
     tau = tau_ff(t) + kp (q_ref(t) - q) + kv (qd_ref(t) - qd)
 
@@ -485,3 +489,23 @@ def simulate(task, trajectory, controller: Controller | None = None, *, robot=No
     ActualRobot of the task to simulate instead of the planning model)."""
     return Simulator(task, controller, threads=1, robot=robot, contacts=contacts,
                      package_paths=package_paths).simulate(trajectory)
+
+
+def simulate_run_folder(folder, task, controller: Controller | None = None, *,
+                        contacts: bool = False, package_paths=()) -> SimulationReport:
+    """The learned movement of a run folder (its dmp.json and run.json, as `pi2kcca run`
+    writes them) for its task, simulated (`pi2kcca simulate`): on the run's actual robot (its
+    record's robot_seed) where the task has one, else on the planning model."""
+    import json
+
+    folder = Path(folder)
+    dmp = pi2kcca.Dmp.load(str(folder / "dmp.json"))
+    if (dmp.n_dofs, dmp.n_basis) != (task.dmp.n_dofs, task.dmp.n_basis):
+        raise ValueError(f"{folder / 'dmp.json'} has {dmp.n_dofs} joints and {dmp.n_basis} "
+                         f"basis functions; task {task.name} has {task.dmp.n_dofs} and "
+                         f"{task.dmp.n_basis}")
+    seed = json.loads((folder / "run.json").read_text()).get("robot_seed")
+    robot = (task.actual_robot(seed) if task.has_actual_robot and isinstance(seed, int)
+             and not isinstance(seed, bool) else None)
+    return simulate(task, task.dmp.rollout(task.grid, dmp.weights), controller, robot=robot,
+                    contacts=contacts, package_paths=package_paths)

@@ -179,3 +179,25 @@ def test_cli_run_with_mujoco_executes_the_actual_robot(tmp_path, capsys):
     assert "actual robot" in printed and "seed 2" in printed
     record = json.loads((out / "run.json").read_text())
     assert record["evaluator"] == "mujoco" and record["robot_seed"] == 2
+    # `simulate` of that folder executes the same robot.
+    assert cli.main(["simulate", str(out)]) == 0
+    assert "the task's actual robot (errors drawn from seed 2)" in capsys.readouterr().out
+    saved = json.loads((out / "simulation.json").read_text())
+    assert saved["via_errors_mm"] == pytest.approx(record["measured"]["via_errors_mm"],
+                                                   rel=1e-12)
+
+
+def test_the_base_rotation_becomes_the_same_quaternion_for_mujoco():
+    # quat_of_matrix against MuJoCo's own quaternion -> matrix, on rotations that take each of
+    # its four branches (near 0, and half turns about x, y and z).
+    from pi2kcca.mujoco_model import quat_of_matrix
+
+    rng = np.random.default_rng(2)
+    for rpy in [rng.normal(0, 0.1, 3), [np.pi - 0.1, 0.1, 0.0], [0.1, np.pi - 0.1, 0.0],
+                [0.0, 0.1, np.pi - 0.1], *rng.uniform(-np.pi, np.pi, (6, 3))]:
+        r = np.asarray(pi2kcca.rotation_from_rpy(rpy))
+        q = quat_of_matrix(r)
+        back = np.zeros(9)
+        mujoco.mju_quat2Mat(back, q)
+        np.testing.assert_allclose(back.reshape(3, 3), r, atol=1e-12)
+        assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-12)

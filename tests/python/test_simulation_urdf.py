@@ -172,6 +172,3 @@ def test_cli_simulate_says_what_it_simulated_and_takes_package_paths(tmp_path, c
     assert cli.main(["simulate", str(out), "--task", str(task_file), "--contacts",
                      "--package-path", str(tmp_path)]) == 0
     assert "contacts between links except neighbours" in capsys.readouterr().out
-    assert cli.main(["run", str(task_file), "--iterations", "1", "--contacts",
-                     "--output", str(tmp_path / "other")]) == 2
-    assert "needs --evaluator mujoco" in capsys.readouterr().err
