@@ -771,8 +771,9 @@ def outer_loop_section(results: dict[str, Any], name: str) -> list[str]:
 
 
 def simulate_learned(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
-    """The best repeat's learned movement per task and algorithm, tracked in MuJoCo: the
-    SimulationReport.to_dict() of each, by task and algorithm (results["simulation"])."""
+    """The best repeat's learned movement per task and algorithm, tracked in MuJoCo (on the
+    run's actual robot, for a task that has one): the SimulationReport.to_dict() of each, by
+    task and algorithm (results["simulation"])."""
     from pi2kcca import simulation
 
     out: dict[str, dict[str, Any]] = {}
@@ -782,7 +783,10 @@ def simulate_learned(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
         for a in results["plan"]["algorithms"]:
             run = best_run(results, name, a)
             movement = policy_trajectory(task, run["final_weights"])
-            out.setdefault(name, {})[a] = simulator.simulate(movement).to_dict()
+            seed = run.get("robot_seed") if task.has_actual_robot else None
+            on = simulator if seed is None else simulation.Simulator(
+                task, threads=1, robot=task.actual_robot(seed))
+            out.setdefault(name, {})[a] = on.simulate(movement).to_dict()
     return out
 
 
@@ -792,8 +796,8 @@ def simulation_section(results: dict[str, Any]) -> list[str]:
     if not simulated:
         return []
     intro = ("The best repeat's learned movement per task and algorithm, tracked by the "
-             "computed-torque controller at 1 kHz on the robot's rigid-body dynamics "
-             "(docs/simulation.md): the tool's error at each via point and at the end (mm), "
+             "computed-torque controller at 1 kHz on the robot's rigid-body dynamics (a "
+             "gap task's: the run's actual robot; docs/simulation.md): the tool's error at each via point and at the end (mm), "
              "the largest torque per joint as a share of its effort limit, and the limits "
              "broken.")
     header = ("| task | algorithm | via errors (mm) | end error (mm) | peak torque / limit | "

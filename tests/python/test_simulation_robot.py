@@ -201,3 +201,18 @@ def test_the_base_rotation_becomes_the_same_quaternion_for_mujoco():
         mujoco.mju_quat2Mat(back, q)
         np.testing.assert_allclose(back.reshape(3, 3), r, atol=1e-12)
         assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_reproduce_simulate_executes_each_runs_actual_robot(tmp_path):
+    out = tmp_path / "results"
+    assert cli.main(["reproduce", "--tasks", "sawyer-one-via-gap", "--algorithms", "pi2",
+                     "--repeats", "1", "--iterations", "1", "--workers", "1", "--simulate",
+                     "--output", str(out), "--quiet"]) == 0
+    results = json.loads((out / "results.json").read_text())
+    simulated = results["simulation"]["sawyer-one-via-gap"]["pi2"]
+    run = next(r for r in results["runs"] if r["task"] == "sawyer-one-via-gap")
+    assert f"seed {run['robot_seed']})" in simulated["simulated"]
+    task = pi2kcca.load_task("sawyer-one-via-gap")
+    on_robot = Simulator(task, threads=1, robot=task.actual_robot(run["robot_seed"])).simulate(
+        task.dmp.rollout(task.grid, np.asarray(run["final_weights"])))
+    assert simulated["via_errors_mm"] == pytest.approx(on_robot.via_errors_mm, rel=1e-12)
