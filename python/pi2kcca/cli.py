@@ -731,7 +731,7 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     start = spec.resolved_start()
     if start != "demonstration":
         where += f", from the {start} warm start"
-    if task.has_actual_robot and not simulated:
+    if task.has_actual_robot:  # simulated or not
         where += (f", every roll-out on the task's actual robot (its errors drawn from seed "
                   f"{spec.resolved_robot_seed()}; docs/tasks.md)")
     described = f" ({task.description})" if task.description else ""
@@ -758,7 +758,8 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     with output_lock(output):
         check_run_folder(output, spec, args.force)
         # The default: the task's actual robot where its file describes one, else the model.
-        evaluator = (evaluators.MujocoEvaluator(task) if simulated
+        robot_seed = spec.resolved_robot_seed() if task.has_actual_robot else None
+        evaluator = (evaluators.MujocoEvaluator(task, robot_seed=robot_seed) if simulated
                      else evaluators.default_evaluator(task, spec.resolved_robot_seed()))
         with _StopOnCtrlC(out) as stop:
             record = run(spec, evaluator, on_iteration=on_iteration, should_stop=stop.requested,
@@ -830,8 +831,6 @@ def _simulator_module():
 
 def _simulate(args: argparse.Namespace, argv: list[str]) -> int:
     """`simulate RUN_DIR`: the learned movement of a run, tracked in MuJoCo."""
-    import json
-
     from pi2kcca.files import write_json_atomic
     from pi2kcca.runs import task_of_run_folder
 
@@ -848,13 +847,9 @@ def _simulate(args: argparse.Namespace, argv: list[str]) -> int:
     # The same lookup as `animate`: an edited copy of a preset that kept its name is not
     # simulated as the preset.
     task = task_of_run_folder(folder, task_name, args.task)
-    dmp = pi2kcca.Dmp.load(str(folder / "dmp.json"))
-    if (dmp.n_dofs, dmp.n_basis) != (task.dmp.n_dofs, task.dmp.n_basis):
-        raise UserError(f"{folder / 'dmp.json'} has {dmp.n_dofs} joints and {dmp.n_basis} "
-                        f"basis functions; task {task.name} has {task.dmp.n_dofs} and "
-                        f"{task.dmp.n_basis}")
     controller = simulation.Controller(frequency_hz=args.frequency, saturate=args.saturate)
-    result = simulation.simulate(task, task.dmp.rollout(task.grid, dmp.weights), controller)
+    result = simulation.simulate_run_folder(folder, task, controller, contacts=args.contacts,
+                                            package_paths=args.package_path)
     write_json_atomic(folder / "simulation.json", result.to_dict())
     if args.json:
         print(json.dumps(result.to_dict()))
@@ -1114,7 +1109,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--evaluator", choices=["builtin", "model", "mujoco"], default="model",
                      help="model (or its old name builtin): the task's cost of each DMP "
                      "roll-out on the planning model (default); mujoco: of its motion "
-                     "simulated and tracked in MuJoCo (docs/simulation.md)")
+                     "simulated and tracked in MuJoCo, on the task's actual robot if it has "
+                     "one (docs/simulation.md)")
     _add_output_mode(run)
     run.add_argument("--animate", action="store_true", help="also draw the arm following the "
                      "learned movement, animation.gif (MP4 and options: pi2kcca animate)")
@@ -1164,6 +1160,10 @@ def build_parser() -> argparse.ArgumentParser:
                           "task file), when the folder does not identify it (default: the task "
                           "of run.json)")
     simulate.add_argument("--json", action="store_true", help="print the report as JSON")
+    simulate.add_argument("--contacts", action="store_true", help="contacts between the "
+                          "links, neighbours excluded (default: none; docs/simulation.md)")
+    simulate.add_argument("--package-path", action="append", default=[], metavar="DIR",
+                          help="a folder of the URDF's package:// packages (repeatable)")
     simulate.set_defaults(handler=_simulate)
 
     tasks = commands.add_parser("tasks", help="the preset tasks; `tasks show NAME` prints one",
