@@ -24,8 +24,8 @@ using Json = nlohmann::ordered_json;
 
 // runs.RUN_FORMAT and runs.FORMAT_VERSION of the Python package.
 constexpr const char* kRunFormat = "pi2kcca.run";
-// pi2kcca.records.RUN_FORMAT_VERSION: version 2 added `evaluator` (the demo measures every
-// roll-out on the model).
+// pi2kcca.records.RUN_FORMAT_VERSION: version 2 added `evaluator` ("model", or "robot" for a
+// task with an actual robot), `start` and `robot_seed`.
 constexpr int kRunFormatVersion = 2;
 
 template <typename Vector>
@@ -246,7 +246,8 @@ void write_trajectory(const std::string& folder, const Task& task, const Traject
 }  // namespace
 
 Json run_record(const Task& task, const RunSettings& settings, const Optimizer& optimizer,
-                const SuccessTracker& success, double final_cost, const TaskReport& report) {
+                const SuccessTracker& success, double final_cost, const TaskReport& report,
+                const ActualRobot* robot) {
   // runs.execute_run: the learning curve is J of the mean each iteration sampled around (J
   // after p updates, p = 0 .. P - 1), then J after the last update.
   Json curve = Json::array();
@@ -255,7 +256,7 @@ Json run_record(const Task& task, const RunSettings& settings, const Optimizer& 
   const double j0 = curve.front().get<double>();
   Json overrides = Json::object();
   if (settings.exploration) overrides["exploration"] = *settings.exploration;
-  return Json{
+  Json record = Json{
       {"format", kRunFormat},
       {"format_version", kRunFormatVersion},
       {"pi2kcca_version", kVersion},
@@ -282,9 +283,21 @@ Json run_record(const Task& task, const RunSettings& settings, const Optimizer& 
       {"history", history_json(optimizer)},
       {"final_weights", rows(optimizer.mean())},
       {"snapshots", Json::object()},
-      {"evaluator", "model"},
-      {"command", settings.command},
+      {"evaluator", robot != nullptr ? "robot" : "model"},
   };
+  // RunRecord.to_json: the optional fields only where they are set, in the dataclass's order.
+  if (settings.start != WarmStart::kDemonstration)
+    record["start"] = warm_start_name(settings.start);
+  if (robot != nullptr) {
+    // The seed the robot was drawn from (the file's, if it fixes one), and
+    // RobotEvaluator.report's `measured`: what the model predicts for the final mean.
+    record["robot_seed"] = robot->seed();
+    const TipErrors planned = task.tip_errors(optimizer.mean());
+    record["measured"] = Json{{"model_via_errors_mm", list(planned.via_mm)},
+                              {"model_end_error_mm", planned.end_mm}};
+  }
+  record["command"] = settings.command;
+  return record;
 }
 
 std::string task_sha256(const Task& task) { return sha256_hex(universal_newlines(task.toml())); }
@@ -323,11 +336,12 @@ std::vector<std::string> write_run_folder(const std::string& folder, const Task&
   dmp.set_weights(weights);
   save_dmp(dmp, join_path(folder, "dmp.json"), task.joint_names());
   // The meta data `pi2kcca run` gives export_policy.
-  const Json meta = {{"task", record["task"]},
+  Json meta = {{"task", record["task"]},
                      {"algorithm", record["algorithm"]},
                      {"seed", record["seed"]},
                      {"iterations", record["iterations"]},
                      {"final_cost", record["final_cost"]}};
+  if (record["evaluator"] != "model") meta["evaluator"] = record["evaluator"];
   write_trajectory(folder, task, dmp.rollout(task.grid()), meta);
   return {"run.json", "dmp.json", "trajectory.csv", "trajectory.json"};
 }

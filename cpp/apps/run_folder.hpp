@@ -1,7 +1,7 @@
 #pragma once
 // The demo's output: the run folder of `pi2kcca run`, from the C++ core alone. The record
-// (run.json) has the format "pi2kcca.run", version 1, of the Python package, with every key
-// runs.execute_run writes (the same names, meanings and shapes) and the command line; the
+// (run.json) has the format "pi2kcca.run", version 2, of the Python package, with every key
+// runs.run writes (the same names, meanings and shapes) and the command line; the
 // policy files are report.export_policy's (dmp.json by the core's save_dmp, trajectory.csv and
 // trajectory.json). No figures: they are drawn by matplotlib, which the demo does without.
 // tests/python/test_determinism.py checks that the record reads back with runs.read_run_record
@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "pi2kcca/pi2/optimizer.hpp"
+#include "pi2kcca/tasks/actual_robot.hpp"
 #include "pi2kcca/tasks/success.hpp"
 #include "pi2kcca/tasks/task.hpp"
 
@@ -27,16 +28,23 @@ struct RunSettings {
   int iterations = 0;
   /// --exploration, the one optimiser option the demo takes (the record's option_overrides).
   std::optional<double> exploration;
+  /// Where the run started (--warm-start, else the task's [learning] warm_start): the record's
+  /// `start`, written for a warm start only (none for the demonstration, as in Python).
+  WarmStart start = WarmStart::kDemonstration;
   /// The command line, as a shell would take it back ("pi2kcca_demo TASK --seed 3 ...").
   std::string command;
 };
 
 /// The record of a finished run of `optimizer` (its history is the run's) on `task`:
 /// `success` observed the mean after every update, `final_cost` is J of the final mean and
-/// `report` the task's report of its movement.
+/// `report` the report of its movement. `robot`: the task's actual robot that executed the
+/// roll-outs (then `success` and `report` are that robot's, and the record is the one of
+/// evaluators.RobotEvaluator: evaluator "robot", its robot_seed, and as `measured` the errors
+/// the planning model predicts for the final mean); null for a run on the model.
 nlohmann::ordered_json run_record(const Task& task, const RunSettings& settings,
                                   const Optimizer& optimizer, const SuccessTracker& success,
-                                  double final_cost, const TaskReport& report);
+                                  double final_cost, const TaskReport& report,
+                                  const ActualRobot* robot = nullptr);
 
 /// SHA-256 of the task's TOML text as the Python package computes it (TaskSource.sha256): the
 /// text as Python reads it, with universal newlines (CRLF and lone CR become LF).

@@ -53,10 +53,24 @@ if(TARGET pi2kcca_demo)
   # (A pass expression makes CTest ignore the exit status; the message is the stricter check.)
   set_tests_properties(pi2kcca_demo.unknown_task PROPERTIES
     PASS_REGULAR_EXPRESSION "^pi2kcca_demo: unknown task 'no-such-task'[^\n]*\n$")
-  # A gap preset (an actual robot beside the model) is refused, not learned on the model.
-  add_test(NAME pi2kcca_demo.gap_task COMMAND pi2kcca_demo sawyer-one-via-gap --iterations 1)
+  # A gap preset (an actual robot beside the model): run from the task's warm start with every
+  # roll-out on the robot drawn from --seed, the errors the robot's with the model's beside them
+  # (tests/python/test_determinism.py compares the record with Python's, bit for bit, and the
+  # errors with the robot's and the model's own).
+  add_test(NAME pi2kcca_demo.gap_task COMMAND pi2kcca_demo sawyer-one-via-gap --iterations 2
+           --seed 3)
   set_tests_properties(pi2kcca_demo.gap_task PROPERTIES
-    PASS_REGULAR_EXPRESSION "^pi2kcca_demo: sawyer-one-via-gap has an actual robot [^\n]*use `pi2kcca run sawyer-one-via-gap`\n$")
+    PASS_REGULAR_EXPRESSION "\nfrom the model warm start: J on the model [^\n]*\nevery roll-out on the task's actual robot \\(its errors drawn from seed 3; .*\nvia point 1 at 1.2 s: Cartesian error [0-9.]+ mm on the robot \\([0-9.]+ mm on the model\\)\nend point: Cartesian error [0-9.]+ mm on the robot \\([0-9.]+ mm on the model\\)\nsuccess .*: never met; not met at the end\n")
+  # --warm-start overrides the task file's: the kinematic start on a task without a gap (on
+  # the model: no robot line, no model's prediction beside the errors).
+  add_test(NAME pi2kcca_demo.warm_start COMMAND pi2kcca_demo scara-two-via-task
+           --warm-start kinematic --iterations 1)
+  set_tests_properties(pi2kcca_demo.warm_start PROPERTIES
+    PASS_REGULAR_EXPRESSION "\nfrom the kinematic warm start: J on the model [^\n]*\n  iteration    0  J = .*\nvia point 2 at 3.6 s: Cartesian error [0-9.]+ mm\n")
+  set_tests_properties(pi2kcca_demo.warm_start PROPERTIES FAIL_REGULAR_EXPRESSION "robot")
+  add_test(NAME pi2kcca_demo.bad_warm_start COMMAND pi2kcca_demo --warm-start best)
+  set_tests_properties(pi2kcca_demo.bad_warm_start PROPERTIES
+    PASS_REGULAR_EXPRESSION "^pi2kcca_demo: --warm-start: expected demonstration, model or kinematic, got 'best'\n$")
 endif()
 
 # Every ```cpp block of README.md and docs/*.md, compiled and run as written (issue 16):

@@ -449,3 +449,32 @@ TEST(ActualRobot, ItsCostIsThreadSafeAsTheTaskSpaceCost) {
   for (std::thread& t : threads) t.join();
   for (int k = 0; k < 4; ++k) EXPECT_EQ(mismatches[k], 0) << "thread " << k;
 }
+
+TEST(ActualRobot, SuccessOnItIsWhatItsToolDid) {
+  // The model's optimum meets the tolerances on the planning model (0 roll-outs, issue 25) but
+  // not on the actual robot, which misses the via point by millimetres: a tracker on the robot
+  // must see the robot's errors (ActualRobot::tip_errors, bit for bit), not the model's.
+  const Task task = pi2kcca::load_task("sawyer-one-via-gap");
+  const pi2kcca::ActualRobot robot = task.actual_robot(3);
+  const Eigen::MatrixXd optimum = pi2kcca::model_warm_start(task).weights;
+  pi2kcca::SuccessTracker on_model(task, 5);
+  pi2kcca::SuccessTracker on_robot(robot, 5);
+  const std::vector<Eigen::MatrixXd> means = {task.dmp().weights(), optimum};
+  for (int p = 0; p < 2; ++p) {
+    const pi2kcca::TipErrors model = on_model.observe(p, means[p]);
+    const pi2kcca::TipErrors actual = on_robot.observe(p, means[p]);
+    const pi2kcca::TipErrors direct = robot.tip_errors(means[p]);
+    EXPECT_EQ(actual.via_mm, direct.via_mm) << p;
+    EXPECT_EQ(actual.end_mm, direct.end_mm) << p;
+    EXPECT_EQ(actual.within_tolerances, direct.within_tolerances) << p;
+    EXPECT_EQ(on_robot.max_via_error_curve_mm().back(), direct.via_mm[0]) << p;
+    EXPECT_EQ(on_robot.end_error_curve_mm().back(), direct.end_mm) << p;
+    EXPECT_NE(actual.via_mm, model.via_mm) << p;
+  }
+  ASSERT_LT(on_model.last_errors().via_mm[0], 0.1);  // the model's optimum, on the model
+  EXPECT_GT(on_robot.last_errors().via_mm[0], task.tolerances().via_mm);
+  EXPECT_EQ(on_model.first_iteration(), 1);
+  EXPECT_EQ(on_model.rollouts_to_success(), 5LL);
+  EXPECT_FALSE(on_robot.first_iteration().has_value());
+  EXPECT_FALSE(on_robot.at_end());
+}

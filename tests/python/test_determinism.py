@@ -7,7 +7,9 @@
   core alone) writes the run folder of `pi2kcca run`: its run.json is a valid run record equal
   to the Python API's key by key (but the command line), every float to the last bit, and its
   dmp.json, trajectory.csv and trajectory.json are the command line's byte for byte;
-  `pi2kcca animate` takes the folder.
+  `pi2kcca animate` takes the folder. The same holds on a gap task (an actual robot beside the
+  model, a warm start): the demo's roll-outs, costs, success and final errors are the actual
+  robot's, as the Python run's are.
 
 The demo binary is $PI2KCCA_DEMO (scripts/test.sh builds build/cpp and sets it); without it,
 the test builds the demo into $PI2KCCA_DEMO_BUILD_DIR (default build/cpp) itself.
@@ -25,6 +27,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pi2kcca
 import pytest
 from pi2kcca import executors, experiment
@@ -270,3 +273,77 @@ def test_an_output_folder_that_cannot_be_written_fails_before_the_run(demo, tmp_
     assert out.returncode == 2
     assert out.stderr.startswith(f"pi2kcca_demo: cannot write to the output folder {blocker}/run")
     assert "iteration" not in out.stdout
+
+
+# --- Gap tasks and warm starts: the actual robot, the start ----------------------------------
+
+GAP = "sawyer-one-via-gap"
+
+
+@pytest.mark.parametrize(("task", "algorithm", "start"), [
+    (GAP, "pi2_cma_kcca", None),            # the file's warm start ("model"), on the robot
+    (GAP, "pi2", "demonstration"),          # on the robot from the demonstration
+    ("scara-two-via-gap", "pi2_cma", "kinematic"),
+    ("sawyer-one-via-task", "pi2_kcca", "model"),  # a warm start on the model (no gap)
+])
+def test_the_demo_runs_gap_tasks_and_warm_starts_as_python_does(demo, tmp_path, task,
+                                                                   algorithm, start):
+    seed, iterations = 4, 6
+    extra = () if start is None else ("--warm-start", start)
+    cpp, _ = demo_run(demo, tmp_path, task, algorithm, seed, iterations, *extra)
+    python = execute_run(RunSpec(resolve_task(task), algorithm, 0, seed, iterations, (), (),
+                                 start))
+    gap = task.endswith("-gap")
+    # Not vacuous: the Python run is the robot's (or the model's) from the start asked for.
+    assert python.evaluator == ("robot" if gap else "model")
+    assert python.start == (None if start == "demonstration" else start or "model")
+    assert python.robot_seed == (seed if gap else None)
+    assert_same_run(cpp, python)
+
+
+def test_the_demos_errors_on_a_gap_task_are_the_actual_robots(demo, tmp_path):
+    seed = 3
+    cpp, folder = demo_run(demo, tmp_path, GAP, "pi2_cma", seed, 4)
+    task = pi2kcca.load_task(GAP)
+    weights = np.array(cpp["final_weights"])
+    robot = task.actual_robot(seed).tip_errors(weights)
+    model = task.tip_errors(weights)
+    # The robot misses by millimetres where the model's optimum is on the via point: the two
+    # differ by far more than the 3 decimals printed.
+    assert abs(robot.via_mm[0] - model.via_mm[0]) > 0.5
+    assert cpp["via_errors_mm"] == list(robot.via_mm)
+    assert cpp["end_error_mm"] == robot.end_mm
+    assert cpp["success"]["max_via_error_curve_mm"][-1] == robot.via_mm[0]
+    assert cpp["success"]["at_end"] == robot.within_tolerances
+    assert cpp["measured"] == {"model_via_errors_mm": list(model.via_mm),
+                               "model_end_error_mm": model.end_mm}
+    # Its costs are the robot's: J of the final mean with the robot's cost, not the model's.
+    movement = task.dmp.rollout(task.grid, weights)
+    on_robot = float(np.sum(task.actual_robot(seed).cost.evaluate(movement)))
+    assert cpp["final_cost"] == pytest.approx(on_robot, rel=1e-12)
+    assert cpp["final_cost"] != pytest.approx(float(np.sum(task.cost.evaluate(movement))),
+                                              rel=1e-6)
+    # What it prints is the robot's, the model's beside it.
+    out = subprocess.run([str(demo), GAP, "--algorithm", "pi2_cma", "--seed", str(seed),
+                          "--iterations", "4"], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert (f"via point 1 at 1.2 s: Cartesian error {robot.via_mm[0]:.3f} mm on the robot "
+            f"({model.via_mm[0]:.3f} mm on the model)") in out.stdout
+    assert f"drawn from seed {seed};" in out.stdout
+
+
+def test_the_demo_writes_the_run_folder_of_the_command_line_on_a_gap_task(demo, tmp_path):
+    args = ["--algorithm", "pi2_cma_kcca", "--seed", "6", "--iterations", "5",
+            "--warm-start", "kinematic"]
+    cpp, folder = demo_run(demo, tmp_path, GAP, "pi2_cma_kcca", 6, 5, "--warm-start",
+                           "kinematic")
+    out = subprocess.run([sys.executable, "-m", "pi2kcca", "run", GAP, *args, "--no-figures",
+                          "--output", str(tmp_path / "run"), "--quiet"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    python = json.loads((tmp_path / "run" / "run.json").read_text())
+    assert python["evaluator"] == "robot" and python["start"] == "kinematic"
+    assert python["robot_seed"] == 6
+    assert_same_run(cpp, python)
+    for name in ("dmp.json", "trajectory.csv", "trajectory.json"):
+        assert (folder / name).read_bytes() == (tmp_path / "run" / name).read_bytes(), name

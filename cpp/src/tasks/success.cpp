@@ -2,13 +2,21 @@
 
 #include <algorithm>
 
+#include "pi2kcca/tasks/actual_robot.hpp"
+
 namespace pi2kcca {
 
 SuccessTracker::SuccessTracker(const Task& task, int n_rollouts)
+    : SuccessTracker(task, task.chain(), n_rollouts) {}
+
+SuccessTracker::SuccessTracker(const ActualRobot& robot, int n_rollouts)
+    : SuccessTracker(robot.task(), robot.chain(), n_rollouts) {}
+
+SuccessTracker::SuccessTracker(const Task& task, const KinematicChain& chain, int n_rollouts)
     : task_(task),
       n_rollouts_(n_rollouts),
       rollout_(task.dmp(), task.grid(), 1),
-      solver_(task.chain()),
+      solver_(chain),
       columns_(task.dmp().n_basis(), task.dmp().n_dofs()) {
   require(n_rollouts >= 1, "n_rollouts (K) must be >= 1, got ", n_rollouts);
 }

@@ -3,7 +3,9 @@
 // task's tolerances (TaskConfig::tolerances), the first iteration and roll-out count at which it
 // did, and the tool's errors along the way. The tracker is the workspace (a one-roll-out buffer
 // and a kinematics solver, made once); the Task it follows is the constant model. One tracker
-// per run and thread.
+// per run and thread. The errors are those of the planning model's tool, or of a task's actual
+// robot (ActualRobot, tasks/actual_robot.hpp): where the roll-outs run on that robot, success is
+// what its tool did.
 
 #include <Eigen/Core>
 #include <optional>
@@ -15,12 +17,18 @@
 
 namespace pi2kcca {
 
+class ActualRobot;
+
 class SuccessTracker {
  public:
   /// Follows runs of `task` (which must outlive the tracker) with K = `n_rollouts` perturbed
   /// roll-outs per iteration: the roll-outs to success are K times the first iteration that
   /// met the tolerances (the noise-free evaluations of the mean are not counted).
   SuccessTracker(const Task& task, int n_rollouts);
+  /// The same on a task's actual robot (which must outlive the tracker): the errors of its
+  /// tool, its forward kinematics on its perturbed chain (ActualRobot::tip_errors), against
+  /// the task's targets and tolerances.
+  SuccessTracker(const ActualRobot& robot, int n_rollouts);
 
   /// The mean weights (D x M) after `iteration` updates (0 for the initial DMP); iterations
   /// must be observed in increasing order. Returns that mean's errors.
@@ -37,6 +45,9 @@ class SuccessTracker {
   const std::vector<double>& end_error_curve_mm() const { return end_curve_; }
 
  private:
+  // Measures `task`'s tool on `chain`: the task's own, or an actual robot's.
+  SuccessTracker(const Task& task, const KinematicChain& chain, int n_rollouts);
+
   const Task& task_;
   int n_rollouts_;
   DmpRollout rollout_;
