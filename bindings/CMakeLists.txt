@@ -8,6 +8,7 @@ pybind11_add_module(_core MODULE
   bind_pi2.cpp
   bind_tasks.cpp
   bind_warm_start.cpp
+  bind_refinement.cpp
 )
 target_link_libraries(_core PRIVATE pi2kcca::core)
 target_compile_definitions(_core PRIVATE PI2KCCA_VERSION_STRING="${PROJECT_VERSION}")

@@ -17,6 +17,7 @@ void bind_pi2(py::module_& m);
 void bind_cma(py::module_& m);
 void bind_tasks(py::module_& m);
 void bind_warm_start(py::module_& m);
+void bind_refinement(py::module_& m);
 }  // namespace pi2kcca::bindings
 
 namespace {
@@ -74,4 +75,5 @@ PYBIND11_MODULE(_core, m) {
   pi2kcca::bindings::bind_cma(m);
   pi2kcca::bindings::bind_tasks(m);
   pi2kcca::bindings::bind_warm_start(m);
+  pi2kcca::bindings::bind_refinement(m);
 }

@@ -26,6 +26,7 @@ add_library(pi2kcca_core STATIC
   src/robots/urdf_to_kdl.cpp
   src/tasks/actual_robot.cpp
   src/tasks/presets.cpp
+  src/tasks/refinement.cpp
   src/tasks/success.cpp
   src/tasks/task.cpp
   src/tasks/task_config.cpp

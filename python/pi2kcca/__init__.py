@@ -55,6 +55,10 @@ from pi2kcca._core import (
     WarmStartResult,
     kinematic_warm_start,
     model_warm_start,
+    ErrorInformedRefinement,
+    RefinementRecord,
+    model_optimum,
+    retargeted_cost,
 )
 
 # The MuJoCo simulation (docs/simulation.md): importing it does not import MuJoCo, which is the
@@ -115,6 +119,10 @@ __all__ = [
     "WarmStartResult",
     "kinematic_warm_start",
     "model_warm_start",
+    "ErrorInformedRefinement",
+    "RefinementRecord",
+    "model_optimum",
+    "retargeted_cost",
     "SimulationReport",
     "Simulator",
     "simulate",

@@ -78,6 +78,14 @@ def run(spec: RunSpec, evaluator: Evaluator | None = None, *,
         start = "given"
     optimizer = make_optimizer(spec.algorithm, task, spec.seed, dict(spec.options),
                                cost=evaluator.cost, initial_weights=initial_weights)
+    # Optional in the protocol (pi2kcca.optimizers.PolicyOptimizer): absent means False.
+    measures = bool(getattr(optimizer, "needs_measurements", False))
+    if measures and not callable(getattr(evaluator, "measure", None)):
+        raise ExperimentError(
+            f"{spec.algorithm} learns from where the robot's tool was: it needs an evaluator "
+            "with measure(weights) (the tool's positions at the via times and the end, e.g. "
+            f"the robot evaluator of a task with [robot.actual]); the {evaluator.name} "
+            "evaluator has none")
     mean = optimizer.mean
     wanted = set(spec.snapshot_iterations)
     snapshots = {"0": mean} if 0 in wanted else {}
@@ -92,7 +100,11 @@ def run(spec: RunSpec, evaluator: Evaluator | None = None, *,
             samples = optimizer.ask()
             costs = evaluator.costs(np.concatenate([samples, mean[None]]))
             cost = float(totals(costs[-1:])[0])
-            optimizer.tell(costs[:-1], cost)
+            if measures:  # where the tool was in each trial, as a tracker on the robot reports
+                optimizer.tell(costs[:-1], cost,
+                               measured=[evaluator.measure(w) for w in samples])
+            else:
+                optimizer.tell(costs[:-1], cost)
         curve.append(cost)
         if on_iteration is not None:
             on_iteration(p - 1, cost, optimizer.last_iteration())

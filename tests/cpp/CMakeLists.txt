@@ -13,6 +13,7 @@ add_executable(pi2kcca_tests
   test_kinematics_threads.cpp
   test_credit.cpp
   test_warm_start.cpp
+  test_refinement.cpp
   test_calibration.cpp
   # The demo's JSON text, which must be the Python package's (cpp/apps/json_text.hpp).
   test_json_text.cpp

@@ -39,7 +39,7 @@ def spec(algorithm, iterations=5, seed=4, **options):
 def test_the_registry_holds_the_four_algorithms_then_the_baselines():
     assert optimizer_names("paper") == PAPER
     assert optimizer_names("baseline") == ["cma_es", "sep_cma_es"]
-    assert optimizer_names() == PAPER + ["cma_es", "sep_cma_es"]
+    assert optimizer_names() == PAPER + ["cma_es", "sep_cma_es", "error_informed"]
     assert optimizer_info("pi2_cma").label == "PI2-CMA"
     with pytest.raises(ValueError, match="unknown optimizer 'pi3'; expected one of pi2, "):
         optimizer_info("pi3")

@@ -24,6 +24,7 @@
 #include "pi2kcca/robots/robot_model.hpp"
 #include "pi2kcca/robots/urdf_to_kdl.hpp"
 #include "pi2kcca/tasks/actual_robot.hpp"
+#include "pi2kcca/tasks/refinement.hpp"
 #include "pi2kcca/tasks/success.hpp"
 #include "pi2kcca/tasks/task.hpp"
 #include "pi2kcca/tasks/task_config.hpp"

@@ -78,8 +78,8 @@ Eigen::MatrixXd unflatten(const Eigen::VectorXd& w, int D, int M) {
   return weights;
 }
 
-double cost_of(const Task& task, const Eigen::MatrixXd& weights) {
-  return task.cost().evaluate(task.dmp().rollout(weights, task.grid())).sum();
+double cost_of(const Task& task, const Cost& cost, const Eigen::MatrixXd& weights) {
+  return cost.evaluate(task.dmp().rollout(weights, task.grid())).sum();
 }
 
 Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
@@ -105,7 +105,7 @@ void check_warm_start_options(const WarmStartOptions& o) {
 // CostResiduals
 
 struct CostResiduals::Impl {
-  explicit Impl(const Task& task);
+  Impl(const Task& task, const Cost& cost);
 
   // Model: the task's DMP, grid and cost (a copy of it, so that this outlives no one), and the
   // DMP's sensitivities.
@@ -151,10 +151,10 @@ struct CostResiduals::Impl {
   }
 };
 
-CostResiduals::Impl::Impl(const Task& task)
+CostResiduals::Impl::Impl(const Task& task, const Cost& the_cost)
     : dmp(task.dmp()),
       grid(task.grid()),
-      cost(task.cost().clone()),
+      cost(the_cost.clone()),
       N(task.grid().n_steps()),
       D(task.dmp().n_dofs()),
       M(task.dmp().n_basis()),
@@ -164,6 +164,11 @@ CostResiduals::Impl::Impl(const Task& task)
   require(joint_cost || tool_cost, "a warm start from the model needs the task's cost as a sum "
           "of squares, which pi2kcca knows for ViaPointCost and TaskSpaceCost; the task's cost "
           "is ", cost->name());
+  require(cost->n_dofs() == D && cost->grid().n_steps() == N &&
+              cost->grid().dt() == grid.dt(),
+          "the cost to minimise must be of the task's ", D, " joints and ", N, " steps of ",
+          grid.dt(), " s; got ", cost->n_dofs(), " joints and ", cost->grid().n_steps(),
+          " steps of ", cost->grid().dt(), " s");
   s = dmp_sensitivities(dmp, grid);
   rows = 0;
   acceleration_row = rows;
@@ -388,7 +393,10 @@ void CostResiduals::Impl::jacobian(const Eigen::VectorXd& w, Eigen::MatrixXd& J)
   }
 }
 
-CostResiduals::CostResiduals(const Task& task) : impl_(std::make_unique<Impl>(task)) {}
+CostResiduals::CostResiduals(const Task& task)
+    : impl_(std::make_unique<Impl>(task, task.cost())) {}
+CostResiduals::CostResiduals(const Task& task, const Cost& cost)
+    : impl_(std::make_unique<Impl>(task, cost)) {}
 CostResiduals::~CostResiduals() = default;
 CostResiduals::CostResiduals(CostResiduals&&) noexcept = default;
 CostResiduals& CostResiduals::operator=(CostResiduals&&) noexcept = default;
@@ -484,10 +492,15 @@ const char* describe(Eigen::LevenbergMarquardtSpace::Status status) {
 
 }  // namespace
 
-WarmStartResult model_warm_start(const Task& task, const WarmStartOptions& options) {
+WarmStartResult model_optimum(const Task& task, const Cost& cost,
+                              const Eigen::MatrixXd& initial_weights,
+                              const WarmStartOptions& options) {
   const Clock::time_point start = Clock::now();
   check_warm_start_options(options);
-  CostResiduals problem(task);
+  require_shape(initial_weights, task.dmp().n_dofs(), task.dmp().n_basis(),
+                "initial weights (D x M)");
+  require_finite(initial_weights, "initial weights");
+  CostResiduals problem(task, cost);
   LmFunctor functor(problem);
   Eigen::LevenbergMarquardt<LmFunctor> lm(functor);
   lm.setFtol(options.function_tolerance);
@@ -497,9 +510,8 @@ WarmStartResult model_warm_start(const Task& task, const WarmStartOptions& optio
 
   WarmStartResult result;
   result.method = "model";
-  const Eigen::MatrixXd& initial = task.dmp().weights();
-  result.initial_cost = cost_of(task, initial);
-  Eigen::VectorXd w = flatten(initial);
+  result.initial_cost = cost_of(task, cost, initial_weights);
+  Eigen::VectorXd w = flatten(initial_weights);
   Eigen::LevenbergMarquardtSpace::Status status = lm.minimizeInit(w);
   require(status != Eigen::LevenbergMarquardtSpace::ImproperInputParameters,
           "Levenberg-Marquardt refused its input (options ", options.function_tolerance, ", ",
@@ -513,9 +525,13 @@ WarmStartResult model_warm_start(const Task& task, const WarmStartOptions& optio
   result.evaluations = static_cast<int>(lm.nfev());
   result.status = describe(status);
   result.weights = unflatten(w, task.dmp().n_dofs(), task.dmp().n_basis());
-  result.cost = cost_of(task, result.weights);
+  result.cost = cost_of(task, cost, result.weights);
   result.seconds = seconds_since(start);
   return result;
+}
+
+WarmStartResult model_warm_start(const Task& task, const WarmStartOptions& options) {
+  return model_optimum(task, task.cost(), task.dmp().weights(), options);
 }
 
 WarmStartResult kinematic_warm_start(const Task& task) {
@@ -566,8 +582,8 @@ WarmStartResult kinematic_warm_start(const Task& task) {
   WarmStartResult result;
   result.method = "kinematic";
   result.weights = weights;
-  result.initial_cost = cost_of(task, dmp.weights());
-  result.cost = cost_of(task, weights);
+  result.initial_cost = cost_of(task, task.cost(), dmp.weights());
+  result.cost = cost_of(task, task.cost(), weights);
   result.status =
       "fitted: least squares on the positions of a piecewise minimum-jerk path through the via "
       "configurations";

@@ -2,7 +2,8 @@
 history, options; ``step`` where the cost is built in), made by name (``make_optimizer``).
 
 Registered: the paper's four algorithms (``_pi2``: PI^2, PI^2-CMA, PI^2-KCCA, PI^2-CMA-KCCA, the
-C++ core) and pycma's CMA-ES and separable CMA-ES as baselines (``_pycma``). A new optimiser is
+C++ core), pycma's CMA-ES and separable CMA-ES as baselines (``_pycma``), and error-informed
+refinement (``_refine``, a method of this library's own, issue 26). A new optimiser is
 one file here that registers itself, plus its import below.
 """
 
@@ -33,6 +34,7 @@ from pi2kcca.optimizers._pycma import (
     baseline_settings,
     import_cma,
 )
+from pi2kcca.optimizers._refine import REFINE_DEFAULTS, REFINE_OPTIONS, RefineOptimizer
 
 __all__ = [
     "BASELINES",
@@ -42,6 +44,9 @@ __all__ = [
     "Pi2Optimizer",
     "PolicyOptimizer",
     "PycmaOptimizer",
+    "REFINE_DEFAULTS",
+    "REFINE_OPTIONS",
+    "RefineOptimizer",
     "baseline_settings",
     "check_options",
     "config_to_dict",

@@ -3,7 +3,10 @@
 
 An optimiser keeps a search distribution over a DMP's weights (D x M) and improves it from the
 costs of roll-outs: ``ask()`` gives the K weight matrices to roll out, ``tell(costs,
-noise_free_cost)`` updates from their costs, ``mean`` is the current mean. Where the cost is the
+noise_free_cost)`` updates from their costs, ``mean`` is the current mean. An optimiser that
+learns from where the robot's tool was as well (``needs_measurements``: error-informed
+refinement) is told ``measured=``, one ``evaluator.measure(weights)`` per asked weight matrix
+(an object with ``.via`` (V, 3) and ``.end`` (3,), m). Where the cost is the
 library's own (a C++ ``Cost``), ``step()`` does a whole iteration in one call: that is the fast
 path of the four algorithms (sampling, K + 1 roll-outs, costs and update in C++). The interface
 follows pycma's ``OOOptimizer`` (ask, tell, result) and dmpbbo's separation of the distribution's
@@ -27,6 +30,10 @@ class PolicyOptimizer(Protocol):
     """One optimiser of DMP weights. Shapes: D joints, M basis functions, K roll-outs."""
 
     name: str  # its name in the registry, e.g. "pi2_cma" or "cma_es"
+    # Optional (absent means False, so that an optimiser written before it still joins the
+    # loop): ``needs_measurements = True`` asks for tell(..., measured=[evaluator.measure(w) for
+    # w in the asked weights]); the run loop then measures them, and refuses an evaluator
+    # without measure().
 
     @property
     def n_rollouts(self) -> int:
@@ -41,7 +48,8 @@ class PolicyOptimizer(Protocol):
 
     def tell(self, costs: np.ndarray, noise_free_cost: float) -> None:
         """The update from the roll-outs' costs: (K,) totals, or (K, N) per time step where the
-        optimiser uses them; noise_free_cost is J of the mean that was asked around."""
+        optimiser uses them; noise_free_cost is J of the mean that was asked around. An
+        optimiser with needs_measurements takes measured= too (K measurements, see above)."""
 
     def step(self) -> float:
         """One whole iteration on the optimiser's own cost (``has_step`` only); returns J of the
@@ -68,12 +76,16 @@ class PolicyOptimizer(Protocol):
 @dataclasses.dataclass(frozen=True)
 class OptimizerInfo:
     """A registered optimiser: its name, its labels, whether it is one of the paper's four
-    algorithms or a baseline beside them, and how to make and check one."""
+    algorithms, a baseline beside them or a method of this library's own, and how to make and
+    check one."""
 
     name: str
     label: str  # plain text, e.g. "PI2-CMA" or "CMA-ES (pycma)"
     math_label: str  # for figures (matplotlib mathtext), e.g. r"PI$^2$-CMA"
-    kind: str  # "paper" (the four algorithms) or "baseline"
+    # "paper" (the four algorithms), "baseline" (pycma's) or "method" (this library's own, e.g.
+    # error-informed refinement): lists of the paper's four (optimizer_names("paper")) hold
+    # only the first kind.
+    kind: str
     # create(task, seed, options, cost, initial_weights) -> PolicyOptimizer. cost: the C++ Cost
     # the roll-outs are measured with when the library measures them (the fast path), None for
     # an external evaluator; initial_weights (D, M) or None for the task's DMP's weights.
@@ -85,11 +97,12 @@ class OptimizerInfo:
 
 
 _REGISTRY: dict[str, OptimizerInfo] = {}
+KINDS = ("paper", "baseline", "method")
 
 
 def register(info: OptimizerInfo) -> OptimizerInfo:
-    if info.kind not in ("paper", "baseline"):
-        raise ValueError(f"optimizer kind must be 'paper' or 'baseline', got {info.kind!r}")
+    if info.kind not in KINDS:
+        raise ValueError(f"optimizer kind must be one of {', '.join(KINDS)}, got {info.kind!r}")
     if info.name in _REGISTRY:
         raise ValueError(f"an optimizer named {info.name!r} is registered already")
     _REGISTRY[info.name] = info
@@ -106,8 +119,8 @@ def optimizer_info(name: str) -> OptimizerInfo:
 
 
 def optimizer_names(kind: str | None = None) -> list[str]:
-    """The registered optimisers' names (of one kind: "paper" or "baseline"), in the order of
-    registration (the paper's four first, in its order)."""
+    """The registered optimisers' names (of one kind: "paper", "baseline" or "method"), in the
+    order of registration (the paper's four first, in its order)."""
     return [n for n, info in _REGISTRY.items() if kind is None or info.kind == kind]
 
 

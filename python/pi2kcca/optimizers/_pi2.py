@@ -82,6 +82,8 @@ class Pi2Optimizer:
     """One of the paper's four algorithms (``algorithm``), the C++ Optimizer behind the
     interface. With a built-in ``cost`` it has the fast path step(); ask()/tell() always."""
 
+    needs_measurements = False  # it learns from costs alone
+
     def __init__(self, task, algorithm: str, seed: int, options: dict[str, Any], cost=None,
                  initial_weights: np.ndarray | None = None):
         self.name = algorithm

@@ -71,6 +71,7 @@ class PycmaOptimizer:
     """pycma's CMA-ES (``diagonal`` False) or separable CMA-ES (True) behind the interface."""
 
     has_step = False
+    needs_measurements = False  # it learns from costs alone
 
     def __init__(self, task, name: str, diagonal: bool, seed: int, options: dict[str, Any],
                  initial_weights: np.ndarray | None = None):

@@ -83,6 +83,10 @@ class CostResiduals {
   /// one's own has no residual form here: std::invalid_argument naming it). Rolls out M + 1
   /// weight matrices once for the DMP's affine map from weights to trajectory.
   explicit CostResiduals(const Task& task);
+  /// The same for another `cost` of the task's DMP and grid (a ViaPointCost or a
+  /// TaskSpaceCost with the task's joints and grid, e.g. retargeted_cost() of
+  /// tasks/refinement.hpp): std::invalid_argument if its joints or grid differ.
+  CostResiduals(const Task& task, const Cost& cost);
   ~CostResiduals();
   CostResiduals(CostResiduals&&) noexcept;
   CostResiduals& operator=(CostResiduals&&) noexcept;
@@ -130,6 +134,15 @@ class CostResiduals {
 /// (task.dmp().weights()). Throws std::invalid_argument for bad options or a cost without a
 /// residual form (see CostResiduals).
 WarmStartResult model_warm_start(const Task& task, const WarmStartOptions& options = {});
+
+/// The same minimisation of another `cost` of the task's DMP and grid (see CostResiduals)
+/// from `initial_weights` (D x M, finite): model_warm_start(task, options) is
+/// model_optimum(task, task.cost(), task.dmp().weights(), options), bit for bit. The result's
+/// initial_cost and cost are `cost`'s. Used by error-informed refinement (tasks/refinement.hpp)
+/// to re-solve the model's optimum for moved targets from the current weights.
+WarmStartResult model_optimum(const Task& task, const Cost& cost,
+                              const Eigen::MatrixXd& initial_weights,
+                              const WarmStartOptions& options = {});
 
 /// IK at the via times (TaskViaPoint::q, solved when the task was built), a piecewise
 /// minimum-jerk joint path through the start, the via points and the end, each piece from rest
