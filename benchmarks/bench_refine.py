@@ -28,7 +28,8 @@ import time
 import pi2kcca
 from pi2kcca.plan import RunSpec, derive_seed
 from pi2kcca.runs import median_rollouts_to_success, run
-from pi2kcca.task_files import resolve_task
+from pi2kcca.starts import warm_start
+from pi2kcca.task_files import resolve_task, task_of
 
 PRESETS = ("sawyer-one-via-gap", "scara-two-via-gap")
 ITERATIONS = 8
@@ -43,7 +44,8 @@ def one(preset, options, robot_seed, iterations):
     s = record.success
     return {"first_via": s.max_via_error_curve_mm[0], "first_end": s.end_error_curve_mm[0],
             "rollouts": s.rollouts_to_success, "at_end": s.at_end, "reached": s.reached,
-            "final_via": s.max_via_error_curve_mm[-1], "final_end": s.end_error_curve_mm[-1]}
+            "final_via": s.max_via_error_curve_mm[-1], "final_end": s.end_error_curve_mm[-1],
+            "final_cost": record.final_cost, "curve": s.max_via_error_curve_mm}
 
 
 def main() -> None:
@@ -60,9 +62,11 @@ def main() -> None:
           "each)")
     for preset in args.presets:
         robots = [derive_seed(0, preset, "robot", r) for r in range(repeats)]
-        print(f"\n{preset}")
+        model_j = warm_start(task_of(resolve_task(preset)), "model").cost
+        print(f"\n{preset} (J of the warm start on the model: {model_j:.4g}; J ratio: the final "
+              "movement's J on the robot over it, median)")
         print(f"  {'variant':<10}{'first-trial via mm':>22}{'trials':>8}{'success':>9}"
-              f"{'reached, kept':>15}{'final via mm':>14}{'final end mm':>14}")
+              f"{'reached, kept':>15}{'final via mm':>14}{'final end mm':>14}{'J ratio':>9}")
         for label, options in variants.items():
             t0 = time.perf_counter()
             out = [one(preset, options, seed, args.iterations) for seed in robots]
@@ -75,7 +79,11 @@ def main() -> None:
                   f"{sum(o['at_end'] for o in out):>6}/{len(out):<2}{reached:>8}, {kept:<5}"
                   f"{max(o['final_via'] for o in out):>14.4f}"
                   f"{max(o['final_end'] for o in out):>14.3f}"
+                  f"{statistics.median(o['final_cost'] for o in out) / model_j:>9.3f}"
                   f"   ({time.perf_counter() - t0:.0f} s)", flush=True)
+            after = [statistics.median(o["curve"][k] for o in out) for k in (1, 2, 3)]
+            print(f"    median largest via error after 1, 2, 3 corrections: "
+                  f"{', '.join(f'{a:.4f}' for a in after)} mm")
             if label == "default":
                 trials = [o["rollouts"] for o in out]
                 print(f"    trials to success per robot: {trials}")

@@ -149,3 +149,30 @@ def test_the_command_line_runs_it_on_a_gap_preset(tmp_path, capsys):
     record = json.loads((out / "run.json").read_text())
     assert record["algorithm"] == "error_informed" and record["evaluator"] == "robot"
     assert record["success"]["at_end"]
+
+
+def test_a_worse_trial_is_undone_and_the_trust_radius_halved():
+    # Told a measurement 10 times worse than the first, the method keeps the first trial: its
+    # next targets are a step from the first trial's, at most half as long as the step tried
+    # (Broyden's B has learnt from the worse pair too, so the step may be shorter still).
+    task = pi2kcca.load_task("scara-two-via-gap")
+    robot = task.actual_robot(1)
+    refinement = pi2kcca.ErrorInformedRefinement(task, pi2kcca.model_warm_start(task).weights)
+    goal = np.array([v.target_position for v in task.via_points])
+    m0 = robot.measure(refinement.mean)
+    t0 = np.asarray(refinement.via_targets)
+    refinement.tell(m0.via, m0.end)
+    t1 = np.asarray(refinement.via_targets)
+    tried = np.linalg.norm(np.r_[(t1 - t0).ravel(), refinement.end_target - task.end_position])
+    worse_via = goal + 10 * (np.asarray(m0.via) - goal)
+    worse_end = task.end_position + 10 * (np.asarray(m0.end) - task.end_position)
+    refinement.tell(worse_via, worse_end)
+    last = refinement.history[-1]
+    assert not last.accepted
+    assert last.trust_radius == pytest.approx(0.5 * tried, rel=1e-12)
+    # The best trial is still the first (executed at the task's own targets t0): the next
+    # targets are a step from t0, not from the worse trial's t1, at most the radius long.
+    step = np.r_[(np.asarray(refinement.via_targets) - t0).ravel(),
+                 refinement.end_target - task.end_position]
+    assert 0 < np.linalg.norm(step) <= 0.5 * tried * (1 + 1e-12)
+    assert np.linalg.norm(step) == pytest.approx(last.step, rel=1e-9)
