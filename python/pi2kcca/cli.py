@@ -793,9 +793,9 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     task = task_of(source)
     options = _options_of(args, args.option_names)
     check_options(task, args.algorithm, options)
-    iterations = budgeted_iterations(args.iterations or (None if args.max_rollouts
-                                                         else task.iterations),
-                                      args.max_rollouts, rollouts_per_iteration(options))
+    k = rollouts_per_iteration(options, args.algorithm)  # K, the roll-outs per iteration
+    iterations = budgeted_iterations(args.iterations or (None if args.max_rollouts else
+                                                         task.iterations), args.max_rollouts, k)
     simulated = args.evaluator == "mujoco"
     if simulated:
         _simulator_module()  # before anything else: say now if MuJoCo is missing
@@ -805,7 +805,7 @@ def _run(args: argparse.Namespace, argv: list[str]) -> int:
     output = Path(args.output or f"results/run-{folder_name}-{args.algorithm}"
                   + ("-mujoco" if simulated else ""))
     check_output_dir(output)
-    big = large_task_note(task, rollouts_per_iteration(options))
+    big = large_task_note(task, k)
     if big:
         print(f"pi2kcca: note: {big}", file=sys.stderr)
     if differences:

@@ -176,3 +176,14 @@ def test_a_worse_trial_is_undone_and_the_trust_radius_halved():
                  refinement.end_target - task.end_position]
     assert 0 < np.linalg.norm(step) <= 0.5 * tried * (1 + 1e-12)
     assert np.linalg.norm(step) == pytest.approx(last.step, rel=1e-9)
+
+
+def test_a_roll_out_budget_counts_one_trial_per_iteration(tmp_path):
+    from pi2kcca.plan import rollouts_per_iteration
+
+    assert rollouts_per_iteration({}, "error_informed") == 1
+    assert rollouts_per_iteration({}, "pi2_cma") == rollouts_per_iteration({}) == 10
+    out = tmp_path / "run"
+    assert cli.main(["run", "scara-two-via-gap", "--algorithm", "error_informed",
+                     "--max-rollouts", "4", "--output", str(out), "--no-figures"]) == 0
+    assert json.loads((out / "run.json").read_text())["iterations"] == 4

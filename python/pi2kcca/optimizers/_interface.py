@@ -94,6 +94,9 @@ class OptimizerInfo:
     check: Callable[[Any, dict[str, Any]], None]
     # The options a plan passes on to it (None: all of them).
     takes: tuple[str, ...] | None = None
+    # K for these options where the optimiser fixes it (error-informed refinement: 1); None:
+    # the options' n_rollouts, else the core's default (pi2kcca.plan.rollouts_per_iteration).
+    rollouts: Callable[[dict[str, Any]], int] | None = None
 
 
 _REGISTRY: dict[str, OptimizerInfo] = {}

@@ -13,7 +13,7 @@ import numpy as np
 import pi2kcca
 from pi2kcca.errors import ExperimentError
 from pi2kcca.files import to_jsonable
-from pi2kcca.optimizers._interface import OptimizerInfo, register
+from pi2kcca.optimizers._interface import OptimizerInfo, optimizer_info, register
 from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS
 
 # Options of pi2kcca.OptimizerConfig that the run sets itself.
@@ -72,9 +72,14 @@ def core_options(options: dict[str, Any], task) -> dict[str, Any]:
     return out
 
 
-def rollouts_per_iteration(options: dict[str, Any]) -> int:
-    """K, the perturbed roll-outs per iteration that these options give: their n_rollouts, else
-    the core's default."""
+def rollouts_per_iteration(options: dict[str, Any], algorithm: str | None = None) -> int:
+    """K, the roll-outs per iteration that these options give: the optimiser's own K where it
+    fixes one (OptimizerInfo.rollouts, e.g. error-informed refinement's 1), else their
+    n_rollouts, else the core's default."""
+    if algorithm is not None:
+        fixed = optimizer_info(algorithm).rollouts
+        if fixed is not None:
+            return fixed(options)
     return options.get("n_rollouts", pi2kcca.OptimizerConfig().n_rollouts)
 
 

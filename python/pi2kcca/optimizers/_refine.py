@@ -136,4 +136,4 @@ register(OptimizerInfo(
     create=lambda task, seed, options, cost, initial: RefineOptimizer(task, seed, options,
                                                                       initial),
     check=lambda task, options: refine_settings(options, task) and None,
-    takes=REFINE_OPTIONS))
+    takes=REFINE_OPTIONS, rollouts=lambda options: 1))
