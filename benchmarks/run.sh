@@ -22,5 +22,8 @@ command -v taskset >/dev/null && pin=(taskset -c 0)
 # Issue 25: the warm starts from the model on every preset (goal: the Sawyer task-space preset
 # solved in <= 1 s on one core).
 "${pin[@]}" .venv/bin/python benchmarks/bench_warm_start.py
+# Issue 26, item 3: error-informed refinement on the gap presets (goal: a median <= 3 robot
+# trials to success, 20/20; about 3 minutes).
+"${pin[@]}" .venv/bin/python benchmarks/bench_refine.py
 # Not here, because it takes about an hour: the 1,000-iteration protocol of issue 14
 # (docs/algorithms.md, "Long runs"):  .venv/bin/python benchmarks/bench_long_runs.py --seeds 20
