@@ -15,7 +15,7 @@ Variants (the choice by measurement, docs/algorithms.md): the default (Broyden-c
 the end target corrected too), B = I throughout (plain iterative learning control), and the via
 targets only (the end target left where the task puts it).
 
-Run: ``PYTHONPATH=python .venv/bin/python benchmarks/bench_refine.py`` (``--quick``: 5 robots,
+Run: ``.venv/bin/python benchmarks/bench_refine.py`` (``--quick``: 5 robots,
 the default variant only).
 """
 
