@@ -36,9 +36,14 @@ Protocol (the same for every algorithm, so that none is tuned in its favour):
    the lowest noise-free cost known: that of one separable-CMA-ES run of 3,000 iterations
    (pycma, seed apart from the others, sigma0 = sqrt of the task's exploration), or lower if
    a long run went lower. Needs pycma.
+7. A task executed on a robot beside its model (``[robot.actual]``: the gap presets, asked
+   for with ``--tasks``) takes this step instead of 1-6 (pi2kcca.gap_comparison): the model's
+   optimum on each robot (0 roll-outs), and each optimiser from the model's warm start and from
+   the demonstration, its exploration tuned by roll-outs to success (the fewest median roll-outs
+   to the first success; ties: the most successes at the end, then the lowest median final cost).
 
 Run: ``python -m pi2kcca.comparison --baselines --long-runs --output docs/results.md``
-(8 minutes on this project's 2-core machine, 2026-12-18).
+(8 minutes on this project's 2-core machine, 2026-12-18); step 7: ``--tasks NAME-gap``.
 """
 
 from __future__ import annotations
@@ -57,6 +62,7 @@ from pi2kcca.optimizers import BASELINES, import_cma
 from pi2kcca.plan import BASELINE_LABELS
 from pi2kcca.executors import execute_spec, pool_context
 from pi2kcca.files import write_text_atomic
+from pi2kcca.gap_comparison import compare_gap, render_gap
 from pi2kcca.paper import ALGORITHM_LABELS, ALGORITHMS, PAPER_NUMBERS
 from pi2kcca.plan import MAX_ITERATIONS, RunSpec, derive_seed
 from pi2kcca.report import DIAGNOSTIC_KEYS, outer_loop_statistics
@@ -201,25 +207,31 @@ def long_run_variants(algorithms, per_joint=False):
 
 
 def compare(tasks, algorithms, workers, repeats=None, iterations=None, log=print,
-            ablations=True, long_run_tasks=(), long_run_iterations=LONG_RUN_ITERATIONS):
+            ablations=True, long_run_tasks=(), long_run_iterations=LONG_RUN_ITERATIONS,
+            tuning_seeds=TUNING_SEEDS):
     sources = [resolve_task(t) for t in tasks]
     out = {"tuning": {}, "evaluation": {}, "ablation": {}, "coupling": {}, "control": {},
-           "long": {}, "reference": {}}
+           "long": {}, "reference": {}, "gap": {}}
     for source in sources:
         task = task_of(source)
+        if task.has_actual_robot:  # 7: on a robot beside the model
+            out["gap"][source.name] = compare_gap(source, algorithms, workers, repeats,
+                                                  iterations, tuning_seeds=tuning_seeds, log=log)
+            log(f"{source.name}: done")
+            continue
         out["coupling"][source.name] = coupling(task)
         its = iterations or task.iterations
         reps = repeats or task.repeats
         # 1-2: tuning.
         grid = [task.exploration * s for s in SCALES]
         specs = [_spec(source, a, r, TUNING_BASE_SEED, its, {"exploration": e})
-                 for a in algorithms for e in grid for r in range(TUNING_SEEDS)]
+                 for a in algorithms for e in grid for r in range(tuning_seeds)]
         results = iter(_run_all(specs, workers))
         chosen = {}
         for a in algorithms:
             medians = []
             for e in grid:
-                finals = [next(results)[0] for _ in range(TUNING_SEEDS)]
+                finals = [next(results)[0] for _ in range(tuning_seeds)]
                 medians.append(float(np.median(finals)))
             chosen[a] = grid[int(np.argmin(medians))]
             out["tuning"][(source.name, a)] = list(zip(grid, medians))
@@ -314,18 +326,21 @@ def render(sources, algorithms, out, seconds, command):
              "## Protocol", "", __doc__.split("Protocol (the same for every algorithm, so that "
                                                 "none is tuned in its favour):")[1]
              .split("Run:")[0].strip(), ""]
-    lines += ["## Are the joints coupled?", "",
-              "The largest |mixed second difference| of J between a weight of joint 1 and one "
-              "of another joint, over the largest second difference within joint 1 (weight "
-              "steps of 10 at the demonstration's DMP; `pi2kcca.comparison.coupling`). A cost "
-              "that is a sum of per-joint terms gives 0 to rounding: then there is no relation "
-              "between the joints for the KCCA outer loop to find.", "",
-              "| task | cost | coupling |", "|---|---|---:|"]
-    for source in sources:
-        space = task_of(source).cost_space
-        lines.append(f"| {source.name} | {'task space' if space == 'task' else 'Eq. (17)'} | "
-                     f"{out['coupling'][source.name]:.2g} |")
-    lines += ["", "## Summary", ""]
+    gap = out.get("gap", {})  # step 7's tasks, apart from the others' sections
+    sources = [s for s in sources if s.name not in gap]
+    if sources:
+        lines += ["## Are the joints coupled?", "",
+                  "The largest |mixed second difference| of J between a weight of joint 1 and "
+                  "one of another joint, over the largest second difference within joint 1 "
+                  "(weight steps of 10 at the demonstration's DMP; "
+                  "`pi2kcca.comparison.coupling`). A cost that is a sum of per-joint terms gives "
+                  "0 to rounding: then there is no relation between the joints for the KCCA "
+                  "outer loop to find.", "", "| task | cost | coupling |", "|---|---|---:|"]
+        for source in sources:
+            space = task_of(source).cost_space
+            lines.append(f"| {source.name} | {'task space' if space == 'task' else 'Eq. (17)'}"
+                         f" | {out['coupling'][source.name]:.2g} |")
+        lines += ["", "## Summary", ""]
     paper_order = ["pi2_cma_kcca", "pi2_kcca", "pi2_cma", "pi2"]
     for source in sources:
         name = source.name
@@ -471,6 +486,7 @@ def render(sources, algorithms, out, seconds, command):
                              f"{f'{n:g}' if n is not None else 'not reached'} | {ratio_n} | "
                              f"{gates} | {margin} | {cosine} |")
         lines.append("")
+    lines += render_gap(gap, label)
     lines += _render_long_runs(sources, out, label)
     return "\n".join(lines) + "\n"
 
@@ -518,6 +534,8 @@ def main(argv=None):
     parser.add_argument("--algorithms", nargs="+", default=list(ALGORITHMS))
     parser.add_argument("--repeats", type=int, help="evaluation repeats (default: the task's)")
     parser.add_argument("--iterations", type=int, help="default: the task's")
+    parser.add_argument("--tuning-seeds", type=int, metavar="N",
+                        help=f"seeds per tuned value (default {TUNING_SEEDS})")
     parser.add_argument("--workers", type=int, default=os.cpu_count())
     parser.add_argument("--output", help="write the Markdown here (default: print it)")
     parser.add_argument("--baselines", action="store_true",
@@ -541,7 +559,8 @@ def main(argv=None):
         algorithms += [b for b in BASELINES if b not in algorithms]
     long_run_tasks = ()
     if args.long_runs:
-        names = [resolve_task(t).name for t in args.tasks]
+        names = [s.name for s in map(resolve_task, args.tasks)
+                 if not task_of(s).has_actual_robot]  # step 7's tasks take no step 6
         if args.long_run_tasks is None:
             long_run_tasks = tuple(n for n in names if n in PAPER_NUMBERS)
         else:
@@ -549,16 +568,24 @@ def main(argv=None):
             missing = [t for t in long_run_tasks if t not in names]
             if missing:
                 parser.error(f"--long-run-tasks {' '.join(missing)}: not among --tasks "
-                             f"({' '.join(names)})")
+                             f"without a robot beside the model ({' '.join(names)})")
         if not 1 <= args.long_run_iterations <= MAX_ITERATIONS:
             parser.error(f"--long-run-iterations must be in [1, {MAX_ITERATIONS}], got "
                          f"{args.long_run_iterations}")
+    given = {f"--{k.replace('_', '-')}": v for k in ("repeats", "iterations", "tuning_seeds")
+             if (v := getattr(args, k)) is not None}
+    if any(v < 1 for v in given.values()):
+        parser.error(", ".join(f"{k} {v}" for k, v in given.items() if v < 1) + ": expected >= 1")
     start = time.perf_counter()
     sources, out = compare(args.tasks, algorithms, args.workers, args.repeats,
                            args.iterations, log=lambda m: print(m, file=sys.stderr),
                            ablations=not args.no_ablations, long_run_tasks=long_run_tasks,
-                           long_run_iterations=args.long_run_iterations)
-    command = ("python -m pi2kcca.comparison" + (" --baselines" if args.baselines else "")
+                           long_run_iterations=args.long_run_iterations,
+                           tuning_seeds=args.tuning_seeds or TUNING_SEEDS)
+    command = ("python -m pi2kcca.comparison"
+               + ("" if args.tasks == default_tasks() else " --tasks " + " ".join(args.tasks))
+               + "".join(f" {k} {v}" for k, v in given.items())
+               + (" --baselines" if args.baselines else "")
                + (" --long-runs" if args.long_runs else "")
                + (f" --output {args.output}" if args.output else ""))
     text = render(sources, algorithms, out, time.perf_counter() - start, command)
