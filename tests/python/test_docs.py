@@ -29,7 +29,7 @@ def test_the_pages_have_python_blocks():
     # The extraction finds what is there (a changed fence would otherwise test nothing).
     counts = {p.name: len(python_blocks(p)) for p in PAGES}
     assert counts["README.md"] == 2 and counts["tasks.md"] == 4, counts
-    assert sum(counts.values()) == 13, counts
+    assert sum(counts.values()) == 14, counts
 
 
 @pytest.mark.parametrize("page", [p for p in PAGES if python_blocks(p)],
