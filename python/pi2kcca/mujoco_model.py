@@ -17,7 +17,11 @@ simulates, built from the task's URDF.
   movement needs, issue 27). With ``contacts=True`` the links collide with each other, except
   neighbours (each moving body and the next moving body towards the base, or the world).
 - **Locked joints** of the chain are welded at their values (the joint goes, its motion at that
-  value moves into the body's pose); joints outside the chain at 0.
+  value moves into the body's pose); joints outside the chain at 0. A ``<mimic>`` of a joint
+  outside the chain is dropped before MuJoCo reads the file: MuJoCo makes it an equality
+  constraint, which would name a joint the welding deletes (the Franka Panda's second finger
+  joint mimics the first: the model did not compile, issue 27). No chain joint mimics another
+  (KinematicChain refuses them), so no constraint the chain's motion needs is lost.
 - **An actual robot** (``robot``, a pi2kcca.ActualRobot: the task's [robot.actual]) moves the
   bodies as its calibration errors move the KDL chain (pi2kcca/robots/calibration.hpp): the
   body of segment i moved by its origin offset in its parent's frame, the first one also by
@@ -171,6 +175,10 @@ def urdf_for_mujoco(text: str, urdf_path: Path | None, contacts: bool, package_p
     except ET.ParseError as error:
         raise ValueError(f"{where} is not valid XML: {error}") from None
     moving = _moving_links(root, set(moving_joints))
+    for joint in root.iter("joint"):
+        if joint.get("name") not in set(moving_joints):
+            for mimic in joint.findall("mimic"):
+                joint.remove(mimic)  # welded at 0 (see the top of this file)
     for link in root.iter("link"):
         for visual in link.findall("visual"):
             link.remove(visual)

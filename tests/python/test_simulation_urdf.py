@@ -172,3 +172,38 @@ def test_cli_simulate_says_what_it_simulated_and_takes_package_paths(tmp_path, c
     assert cli.main(["simulate", str(out), "--task", str(task_file), "--contacts",
                      "--package-path", str(tmp_path)]) == 0
     assert "contacts between links except neighbours" in capsys.readouterr().out
+
+
+# Two fingers on the tool, the second mimicking the first (as the Franka Panda's of
+# pybullet_data do): both outside the chain, massless, so the arm's dynamics are the SCARA's.
+FINGERS = """
+  <link name="finger_a"/>
+  <link name="finger_b"/>
+  <joint name="finger_a_joint" type="prismatic">
+    <parent link="tool"/><child link="finger_a"/><axis xyz="0 1 0"/>
+    <limit effort="20" lower="0" upper="0.04" velocity="0.2"/>
+  </joint>
+  <joint name="finger_b_joint" type="prismatic">
+    <parent link="tool"/><child link="finger_b"/><axis xyz="0 -1 0"/>
+    <limit effort="20" lower="0" upper="0.04" velocity="0.2"/>
+    <mimic joint="finger_a_joint"/>
+  </joint>
+</robot>"""
+
+
+def test_a_mimic_joint_outside_the_chain_does_not_stop_the_model(tmp_path):
+    # MuJoCo turns <mimic> into an equality constraint; welding the joints outside the chain
+    # left it naming a deleted joint, and the Panda's model did not compile (issue 27).
+    urdf = pi2kcca.builtin_robot_urdf("scara").replace("</robot>", FINGERS)
+    (tmp_path / "fingers.urdf").write_text(urdf)
+    text = pi2kcca.preset_toml("scara-two-via").replace(
+        'builtin = "scara"', 'urdf = "fingers.urdf"').replace(
+        'name = "scara-two-via"', 'name = "scara-fingers"')
+    (tmp_path / "fingers.toml").write_text(text)
+    task = pi2kcca.load_task(str(tmp_path / "fingers.toml"))
+    sim = Simulator(task, threads=1)
+    assert sim.model.neq == 0 and sim.model.njnt == task.n_joints
+    movement = task.dmp.rollout(task.grid)
+    plain = pi2kcca.load_task("scara-two-via")
+    assert sim.simulate(movement).peak_torques == pytest.approx(
+        Simulator(plain, threads=1).simulate(movement).peak_torques, rel=1e-12)
