@@ -146,18 +146,19 @@ execute_run = run
 
 def learn(task, algorithm: str = "pi2_cma_kcca", iterations: int | None = None, seed: int = 0,
           evaluator: Evaluator | None = None, start: str | None = None,
-          **options: Any) -> RunRecord:
+          until_success: bool = False, **options: Any) -> RunRecord:
     """run() on a built task (pi2kcca.load_task(...)), for scripts: ``algorithm`` (one of
     pi2kcca.optimizers.optimizer_names()), the task's iterations unless given, the optimiser's
     options by name, the roll-outs measured by ``evaluator`` (default: the task's robot),
-    from ``start`` (pi2kcca.starts.STARTS; default: the task's own)."""
+    from ``start`` (pi2kcca.starts.STARTS; default: the task's own); ``until_success``: stop
+    after the first update whose mean meets the task's tolerances (`run --until-success`)."""
     iterations = task.iterations if iterations is None else iterations
     if not isinstance(iterations, int) or isinstance(iterations, bool) or iterations < 1:
         raise ValueError(f"iterations must be a whole number >= 1, got {iterations!r}")
     source = TaskSource(task.name, task.toml, ".", task.name)
     spec = RunSpec(source, algorithm, 0, seed, iterations, tuple(sorted(options.items())), (),
                    start)
-    return run(spec, evaluator, task=task)
+    return run(spec, evaluator, task=task, until_success=until_success)
 
 
 def success_of(tracker, task) -> Success:
