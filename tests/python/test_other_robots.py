@@ -236,17 +236,34 @@ def test_mujoco_simulates_the_learned_movement_without_false_torques(robot, lear
 
 # --- every URDF of pybullet_data ---------------------------------------------------------------
 
+# Each URDF: loaded or the error; and of a loaded one, the chain from the root to each leaf
+# link, with FK at the middle of the limits (0 where a limit is infinite), or why it is refused.
 CENSUS = r"""
-import json, sys, time, pathlib, pi2kcca
+import json, sys, time, pathlib, numpy as np, pi2kcca
 out = []
 for f in sorted(pathlib.Path(sys.argv[1]).rglob("*.urdf")):
     t = time.monotonic()
+    chains, fk_ok = [], True
     try:
-        pi2kcca.RobotModel.from_urdf_file(str(f))
+        robot = pi2kcca.RobotModel.from_urdf_file(str(f))
         error = None
     except (ValueError, RuntimeError) as e:
         error = f"{type(e).__name__}: {e}"
-    out.append([str(f), error, time.monotonic() - t])
+    if error is None:
+        parents = {robot.parent_link(l) for l in robot.link_names if l != robot.root_link}
+        for leaf in [l for l in robot.link_names if l not in parents and l != robot.root_link]:
+            try:
+                chain = pi2kcca.KinematicChain(robot, "", leaf)
+            except (ValueError, RuntimeError) as e:
+                chains.append(f"{type(e).__name__}: {e}")
+                continue
+            lo, hi = np.asarray(chain.lower_limits), np.asarray(chain.upper_limits)
+            finite = np.isfinite(lo) & np.isfinite(hi)
+            q = (np.where(finite, lo, 0) + np.where(finite, hi, 0)) / 2
+            pose = np.asarray(pi2kcca.KinematicsSolver(chain).forward_kinematics(q))
+            fk_ok = fk_ok and bool(np.all(np.isfinite(pose)))
+            chains.append(None)
+    out.append([str(f), error, time.monotonic() - t, chains, fk_ok])
 print(json.dumps(out))
 """
 
@@ -272,8 +289,15 @@ def test_every_urdf_of_pybullet_data_loads_or_is_refused_cleanly(data_path):
     results = json.loads(done.stdout)
     assert len(results) >= 1000  # pybullet 3.2.7 has 1,095
     counts: dict[str, int] = {}
-    for path, error, seconds in results:
+    chains = {"built, FK finite": 0, "refused": 0}
+    for path, error, seconds, leaves, fk_ok in results:
         assert seconds < 10.0, f"{path} took {seconds:.1f} s"
+        assert fk_ok, f"{path}: FK gave a non-finite pose"
+        for why in leaves:
+            # A chain is refused only for what docs/robots.md lists ("Chains and locked joints").
+            assert why is None or re.search(r"mimics another joint|no joint left to move|"
+                                            r"floating|planar", why), f"{path}: {why}"
+            chains["built, FK finite" if why is None else "refused"] += 1
         if error is None:
             counts["loaded"] = counts.get("loaded", 0) + 1
             continue
@@ -282,7 +306,8 @@ def test_every_urdf_of_pybullet_data_loads_or_is_refused_cleanly(data_path):
         assert reason, f"refused for a reason not known: {error}"
         counts[reason[0]] = counts.get(reason[0], 0) + 1
     print(f"pybullet_data: {len(results)} URDFs: " + ", ".join(f"{v} {k}" for k, v in
-                                                               counts.items()))
+                                                               counts.items())
+          + "; chains to the leaf links: " + ", ".join(f"{v} {k}" for k, v in chains.items()))
     assert counts["loaded"] >= len(results) - 10
-    loaded = {Path(p).relative_to(data_path).as_posix() for p, e, _ in results if e is None}
+    loaded = {Path(p).relative_to(data_path).as_posix() for p, e, *_ in results if e is None}
     assert {"kuka_iiwa/model.urdf", "franka_panda/panda.urdf", "r2d2.urdf"} <= loaded
