@@ -234,6 +234,25 @@ def test_mujoco_simulates_the_learned_movement_without_false_torques(robot, lear
     assert max(gravity) > 10.0  # the check has something to check
 
 
+def test_the_command_line_learns_animates_and_simulates_the_iiwa(data_path, tmp_path, cli,
+                                                                 monkeypatch):
+    # What a user types with their own robot (README): run --until-success --animate, simulate.
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "iiwa.toml").write_text(task_toml("iiwa", data_path))
+    status, _, err = cli(["run", "iiwa.toml", "--until-success", "--animate", "--no-figures",
+                          "--quiet", "--output", "out"])
+    assert status == 0, err
+    record = json.loads((tmp_path / "out" / "run.json").read_text())
+    assert record["stopped_at_success"] == record["success"]["first_iteration"] < ITERATIONS
+    with PIL.Image.open(tmp_path / "out" / "animation.gif") as image:
+        assert image.n_frames > 1
+    status, out, err = cli(["simulate", "out", "--task", "iiwa.toml", "--json"])
+    assert status == 0, err
+    simulated = json.loads(out)
+    assert simulated["within_effort_limits"] and simulated["within_tolerances"]
+    assert simulated["contacts"] is False
+
+
 # --- every URDF of pybullet_data ---------------------------------------------------------------
 
 # Each URDF: loaded or the error; and of a loaded one, the chain from the root to each leaf
