@@ -91,7 +91,10 @@ JointInfo describe(const urdf::Joint& joint) {
     info.lower = joint.limits->lower;
     info.upper = joint.limits->upper;
     require(std::isfinite(info.lower) && std::isfinite(info.upper) && info.lower <= info.upper,
-            "joint '", joint.name, "' has invalid limits [", info.lower, ", ", info.upper, "]");
+            "joint '", joint.name, "' has invalid limits [", info.lower, ", ", info.upper,
+            "]: expected finite lower <= upper (a ", joint.type == urdf::Joint::REVOLUTE ?
+            "revolute" : "prismatic", " joint needs both; use type \"continuous\" for a "
+            "revolute joint without limits)");
   } else if (joint.type == urdf::Joint::CONTINUOUS) {
     info.lower = -kInfinity;
     info.upper = kInfinity;
