@@ -13,7 +13,8 @@ scara-two-via-gap --baselines`` gives the same figures as Markdown):
    the demonstration, its exploration tuned by the fewest median roll-outs to the first success
    (ties: the most successes at the end, then the lowest median final cost): success at the end
    (of 20), the median roll-outs on the robot to the first success ("-" when fewer than half
-   succeeded), and of the runs that reached success, how many kept it to the end.
+   succeeded), and of the runs that reached success, how many kept it to the end;
+3. error-informed refinement (`error_informed`, no exploration to tune), from the warm start.
 
 Run: ``.venv/bin/python benchmarks/bench_gap.py`` (``--quick`` for 5 evaluation seeds and a
 smaller grid; ``--workers N``). Figures and the date they were measured are in
@@ -33,12 +34,14 @@ from pi2kcca.gap_comparison import (SCALES, TUNING_SEEDS, compare_gap, model_opt
 from pi2kcca.task_files import resolve_task, task_of
 
 PRESETS = ("sawyer-one-via-gap", "scara-two-via-gap")
-OPTIMIZERS = ("pi2", "pi2_cma", "pi2_kcca", "pi2_cma_kcca", "sep_cma_es", "cma_es")
+OPTIMIZERS = ("pi2", "pi2_cma", "pi2_kcca", "pi2_cma_kcca", "sep_cma_es", "cma_es",
+              "error_informed")
 
 
 def print_row(optimizer, start, exploration, s):
     m = s["median_rollouts"]
-    print(f"  {optimizer:<14}{start:<15}{exploration:>12.4g}"
+    shown = "-" if exploration is None else f"{exploration:.4g}"
+    print(f"  {optimizer:<14}{start:<15}{shown:>12}"
           f"{str(s['at_end']) + '/' + str(s['n']):>9}"
           f"{'-' if m is None else f'{m:g}':>11}"
           f"{str(s['reached']) + ', ' + str(s['kept']):>15}"
@@ -76,7 +79,7 @@ def main() -> None:
         print(f"  {'optimizer':<14}{'start':<15}{'exploration':>12}{'success':>9}"
               f"{'roll-outs':>11}{'reached, kept':>15}{'median J':>12}")
         compare_gap(source, args.optimizers, args.workers, repeats, scales=grid,
-                    on_row=print_row)
+                    on_row=print_row, methods=False)
     print(f"\n({time.perf_counter() - started:.0f} s)")
 
 

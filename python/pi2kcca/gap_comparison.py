@@ -24,7 +24,10 @@ repeat)``: each repeat is another robot, the same one for every optimiser and st
    - evaluation: the task's repeats with the evaluation seeds of ``pi2kcca reproduce`` (base
      seed 0): success at the end, the median roll-outs on the robot to the first success (a run
      that never succeeded counts as infinite; none when fewer than half succeeded), and of the
-     runs that reached success, how many kept it to the end, each under its own name.
+     runs that reached success, how many kept it to the end, each under its own name;
+3. the library's methods that take no exploration (registry kind "method": error-informed
+   refinement, which learns from the measured errors; docs/algorithms.md), from the model's
+   warm start, untuned, evaluated on the same robots.
 """
 
 from __future__ import annotations
@@ -38,6 +41,7 @@ import numpy as np
 
 from pi2kcca.evaluators import RobotEvaluator, totals
 from pi2kcca.executors import execute_spec, pool_context
+from pi2kcca.optimizers import optimizer_info, optimizer_names
 from pi2kcca.plan import RunSpec, derive_seed
 from pi2kcca.runs import median_rollouts_to_success
 from pi2kcca.starts import warm_start
@@ -50,13 +54,15 @@ TUNING_SEEDS, TUNING_BASE_SEED, EVALUATION_BASE_SEED = 5, 1000, 0
 NO_LEARNING = "the model's optimum, no learning"
 
 
-def gap_spec(source, optimizer: str, start: str, exploration: float, repeat: int,
+def gap_spec(source, optimizer: str, start: str, exploration: float | None, repeat: int,
              base_seed: int, iterations: int) -> RunSpec:
-    """The run of ``optimizer`` from ``start`` at ``exploration`` in repeat ``repeat``: its
-    seed the optimiser's, its robot the repeat's (the same for every optimiser and start)."""
+    """The run of ``optimizer`` from ``start`` at ``exploration`` (None: a method without one)
+    in repeat ``repeat``: its seed the optimiser's, its robot the repeat's (the same for every
+    optimiser and start)."""
     name = source.name
+    options = () if exploration is None else (("exploration", exploration),)
     return RunSpec(source, optimizer, repeat, derive_seed(base_seed, name, optimizer, repeat),
-                   iterations, (("exploration", exploration),), (), start,
+                   iterations, options, (), start,
                    derive_seed(base_seed, name, "robot", repeat))
 
 
@@ -120,12 +126,13 @@ OnRow = Callable[[str, str, float, dict], None]
 def compare_gap(source, optimizers: Sequence[str], workers: int = 1, repeats: int | None = None,
                 iterations: int | None = None, scales: Sequence[float] = SCALES,
                 tuning_seeds: int = TUNING_SEEDS, on_row: OnRow | None = None,
-                log: Callable[[str], None] | None = None) -> dict:
+                log: Callable[[str], None] | None = None, methods: bool = True) -> dict:
     """Step 7 on one task with an actual robot (module docstring): {"iterations", "repeats",
     "scales", "tuning_seeds", "tolerances", "no_learning": model_optimum_on_robots' summary,
     "tuning": {(optimizer, start): {exploration: summary}}, "evaluation": {(optimizer, start):
     {**summary, "exploration"}}}. ``workers`` processes run the runs; ``log`` (if given) is
-    told each row as it is done."""
+    told each row as it is done. With ``methods`` the registry's methods (item 3 of the
+    module docstring) follow ``optimizers``."""
     task = task_of(source)
     if not task.has_actual_robot:
         raise ValueError(f"the task '{source.name}' has no [robot.actual]: step 7 of the "
@@ -139,14 +146,16 @@ def compare_gap(source, optimizers: Sequence[str], workers: int = 1, repeats: in
            "no_learning": model_optimum_on_robots(task, robot_seeds(source.name, reps)),
            "tuning": {}, "evaluation": {}}
     with concurrent.futures.ProcessPoolExecutor(workers, mp_context=pool_context()) as pool:
-        for optimizer in optimizers:
-            for start in STARTS:
+        extra = [m for m in optimizer_names("method") if methods and m not in optimizers]
+        for optimizer in [*optimizers, *extra]:
+            tuned = optimizer_info(optimizer).kind != "method"
+            for start in STARTS if tuned else ("model",):
                 tuning = {}
-                for value in grid:
+                for value in grid if tuned else ():
                     specs = [gap_spec(source, optimizer, start, value, r, TUNING_BASE_SEED, its)
                              for r in range(tuning_seeds)]
                     tuning[value] = summary(list(pool.map(outcome, specs)))
-                best = choose_exploration(tuning)
+                best = choose_exploration(tuning) if tuned else None
                 specs = [gap_spec(source, optimizer, start, best, r, EVALUATION_BASE_SEED, its)
                          for r in range(reps)]
                 row = {**summary(list(pool.map(outcome, specs))), "exploration": best}
@@ -155,7 +164,8 @@ def compare_gap(source, optimizers: Sequence[str], workers: int = 1, repeats: in
                 if on_row is not None:
                     on_row(optimizer, start, best, row)
                 if log is not None:
-                    log(f"{source.name}: {optimizer} from {start}: exploration {best:g}, "
+                    shown = "none" if best is None else f"{best:g}"
+                    log(f"{source.name}: {optimizer} from {start}: exploration {shown}, "
                         f"{row['at_end']}/{row['n']} successes at the end")
     return out
 
@@ -197,8 +207,10 @@ def _render_task(name: str, result: dict, labels: dict[str, str]) -> list[str]:
              "|---|---|---:|---:|---:|---:|---:|",
              f"| {NO_LEARNING} | model | - | {_cells(none)} |"]
     for (optimizer, start), row in result["evaluation"].items():
-        lines.append(f"| {labels.get(optimizer, optimizer)} | {start} | "
-                     f"{row['exploration']:.4g} | {_cells(row)} |")
+        shown = "-" if row["exploration"] is None else f"{row['exploration']:.4g}"
+        label = labels.get(optimizer) or optimizer_info(optimizer).label
+        lines.append(f"| {label} | {start} | {shown} | "
+                     f"{_cells(row)} |")
     via = none["via_mm"]
     lines += ["", f"The model's optimum misses the via points on the evaluation robots by "
               f"{min(via):.2f}-{max(via):.2f} mm (median {statistics.median(via):.2f}).", ""]

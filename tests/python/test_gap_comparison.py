@@ -126,6 +126,7 @@ def test_the_comparison_takes_the_gap_presets_on_the_command_line(tmp_path, caps
     rows = [line for line in text.splitlines() if line.startswith("| PI2 | ")
             and line.split(" | ")[1] in gap_comparison.STARTS]
     assert [line.split(" | ")[1] for line in rows] == ["model", "demonstration"]
+    assert "| Error-informed refinement | model | - | " in text
     assert f"| {gap_comparison.NO_LEARNING} | model | - | 0/2 | - | 0, 0 |" in text
     assert "Every roll-out is executed on the task's actual robot" in text  # its protocol
 
@@ -148,6 +149,16 @@ def test_the_gap_evaluation_is_the_runs_of_its_specs_at_the_tuned_exploration():
         tuned = summary([gap_comparison.outcome(gap_comparison.gap_spec(
             source, "pi2", start, scales[0] * base, 0, 1000, 3))])
         assert tuning[scales[0] * base] == tuned
+    # Error-informed refinement (a method without exploration) follows, from the warm start
+    # only, untuned, on the same robots.
+    assert list(result["evaluation"]) == [("pi2", "model"), ("pi2", "demonstration"),
+                                          ("error_informed", "model")]
+    assert result["tuning"][("error_informed", "model")] == {}
+    row = result["evaluation"][("error_informed", "model")]
+    assert row["exploration"] is None
+    expected = summary([gap_comparison.outcome(gap_comparison.gap_spec(
+        source, "error_informed", "model", None, r, 0, 3)) for r in range(2)])
+    assert {k: v for k, v in row.items() if k != "exploration"} == expected
 
 
 @pytest.mark.parametrize("argv, message", [
