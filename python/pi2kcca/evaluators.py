@@ -35,10 +35,9 @@ class Evaluator(Protocol):
     name: str  # "model", "robot", "mujoco" or "external" (RunRecord.evaluator)
     cost: Any  # a C++ Cost the optimiser may measure roll-outs with itself, or None
 
-    @property
-    def robot_seed(self) -> int | None:
-        """The seed of the actual robot that executes the roll-outs (RunRecord.robot_seed), or
-        None."""
+    # Optional: ``robot_seed``, the seed of the actual robot that executes the roll-outs
+    # (RunRecord.robot_seed); an evaluator without it records None (a user's own evaluator need
+    # not know of robots).
 
     def costs(self, weights: np.ndarray) -> np.ndarray:
         """The costs of B weight matrices (B, D, M): (B,) totals, or (B, N) per time step."""

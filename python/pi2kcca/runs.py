@@ -147,7 +147,7 @@ def run(spec: RunSpec, evaluator: Evaluator | None = None, *,
         pi2kcca_version=pi2kcca.__version__,
         evaluator=evaluator.name,
         start=None if start in ("demonstration", "given") else start,
-        robot_seed=evaluator.robot_seed,
+        robot_seed=getattr(evaluator, "robot_seed", None),  # optional (evaluators.Evaluator)
         interrupted_after_iteration=stopped, stopped_at_success=succeeded,
         measured=to_jsonable(measured) if measured is not None else None)
 
