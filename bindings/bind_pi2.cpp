@@ -224,6 +224,21 @@ void bind_pi2(py::module_& m) {
                      "lowered J, by -rate target otherwise; in (0, 10].")
       .def_readwrite("step_size_decay", &OptimizerConfig::step_size_decay,
                      "anneal: s is multiplied by this after every update, in (0, 1].")
+      .def_readwrite("step_size_max", &OptimizerConfig::step_size_max,
+                     "The largest step size s, in [1, 1e4]: 1 (the default) never explores "
+                     "more than the covariance; above 1 success_rule may grow s while J of the "
+                     "mean keeps improving.")
+      .def_property(
+          "mean_acceptance",
+          [](const OptimizerConfig& c) { return mean_acceptance_name(c.mean_acceptance); },
+          [](OptimizerConfig& c, const std::string& v) {
+            c.mean_acceptance = parse_mean_acceptance(v);
+          },
+          "Which mean an update starts from: 'always' (the mean sampled around, the paper's), "
+          "'elitist' (a mean whose noise-free J is worse than the best so far is discarded, "
+          "the next roll-outs drawn around the best again) or 'elitist_update' (the update "
+          "taken from the best mean instead). The elitist readings need noise_free_cost in "
+          "every tell(), and end a run at its best mean (conclude()).")
       .def_property(
           "kcca_t_max", [](const OptimizerConfig& c) { return c.kcca.t_max; },
           [](OptimizerConfig& c, double v) { c.kcca.t_max = v; },
@@ -432,6 +447,15 @@ void bind_pi2(py::module_& m) {
             return locked_without_gil(o, [](Optimizer& opt) { return opt.evaluate_mean(); });
           },
           "J (Eq. (17)) of the current mean.")
+      .def(
+          "conclude",
+          [](SharedOptimizer& o, double noise_free_cost) {
+            return locked(o, [&](Optimizer& opt) { return opt.conclude(noise_free_cost); });
+          },
+          py::arg("noise_free_cost"),
+          "The end of a run: J of the current mean (which no roll-outs were drawn around). With "
+          "an elitist mean_acceptance the best evaluated mean comes back if this one is worse; "
+          "with 'always' nothing changes. Returns J of the mean kept.")
       .def_property_readonly(
           "exploration_scale",
           [](SharedOptimizer& o) {
@@ -541,6 +565,11 @@ void bind_pi2(py::module_& m) {
               for (size_t p = 0; p < h.size(); ++p) scale[p] = h[p].exploration_scale;
               out["exploration_scale"] = to_numpy(scale);
             }
+            if (o.config().mean_acceptance != MeanAcceptance::kAlways) {
+              Eigen::VectorXd accepted(h.size());
+              for (size_t p = 0; p < h.size(); ++p) accepted[p] = h[p].accepted_cost;
+              out["accepted_cost"] = to_numpy(accepted);
+            }
             if (outer) {
               Eigen::VectorXd decline(h.size());
               RowMatrixXd correlations(h.size(), o.n_dofs() - 1);
@@ -577,7 +606,8 @@ void bind_pi2(py::module_& m) {
             return out;
           },
           "Per iteration: noise_free_cost (J of the mean sampled around), best_cost, mean_cost; "
-          "with step-size control exploration_scale (s after the update); "
+          "with step-size control exploration_scale (s after the update); with an elitist "
+          "mean_acceptance accepted_cost (the lowest noise-free J so far: the kept mean's); "
           "with the KCCA variants also mode (the mode the next iteration explores in), "
           "decline_rate T_r, correlations (first canonical correlation per joint d >= 2), "
           "kcca_fallback, note, and per joint d >= 2 null_levels (the gate's), gate_open, "

@@ -61,6 +61,8 @@ Json history_json(const Optimizer& optimizer) {
   if (optimizer.config().step_size_control != StepSizeControl::kNone)
     out["exploration_scale"] =
         column([](const IterationRecord& r) { return r.exploration_scale; });
+  if (optimizer.config().mean_acceptance != MeanAcceptance::kAlways)
+    out["accepted_cost"] = column([](const IterationRecord& r) { return r.accepted_cost; });
   if (optimizer.outer_loop() != nullptr) {
     out["mode"] = column([](const IterationRecord& r) { return to_string(r.mode); });
     out["decline_rate"] = column([](const IterationRecord& r) { return r.decline_rate; });
@@ -123,6 +125,7 @@ Json options_json(const OptimizerConfig& c) {
       {"kcca_whiten", c.kcca.whiten},
       {"kcca_width", optional_json(kernel.width)},
       {"lambda_", c.softmax.lambda},
+      {"mean_acceptance", mean_acceptance_name(c.mean_acceptance)},
       {"n_elites", c.n_elites},
       {"n_rollouts", c.n_rollouts},
       {"normalise_costs", c.softmax.normalise},
@@ -130,6 +133,7 @@ Json options_json(const OptimizerConfig& c) {
       {"sharpness", c.softmax.sharpness},
       {"step_size_control", step_size_control_name(c.step_size_control)},
       {"step_size_decay", c.step_size_decay},
+      {"step_size_max", c.step_size_max},
       {"step_size_rate", c.step_size_rate},
       {"step_size_target", c.step_size_target},
       {"time_varying_noise", c.time_varying_noise},

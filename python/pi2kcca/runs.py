@@ -59,7 +59,7 @@ def run(spec: RunSpec, evaluator: Evaluator | None = None, *,
     paper's four algorithms compute themselves in one C++ call per iteration). Every iteration
     rolls out the K samples and the mean they are drawn around (K + 1 evaluations: the mean's is
     the learning curve, so no iteration evaluates it twice); the final mean is evaluated once
-    more. ``on_iteration`` (see OnIteration) is called for p = 0, 1, ..., as soon as J of the
+    more, and told to the optimiser (``conclude``: an elitist one ends at its best mean). ``on_iteration`` (see OnIteration) is called for p = 0, 1, ..., as soon as J of the
     mean after p updates is known. If should_stop() is true after an update p < P, the run ends
     there: its record is of the p updates made, with ``interrupted_after_iteration`` = p (`run`
     after Ctrl-C). With ``until_success``, the run ends after the first update whose
@@ -85,6 +85,9 @@ def run(spec: RunSpec, evaluator: Evaluator | None = None, *,
     success.observe(0, mean)
     curve: list[float] = []  # curve[p]: J of the mean after p updates
     stopped = succeeded = None
+    # The last update's mean is observed after conclude() (below), which may bring an elitist
+    # optimiser's best mean back.
+    last = None
     for p in range(1, spec.iterations + 1):
         if optimizer.has_step:
             cost = optimizer.step()
@@ -97,17 +100,30 @@ def run(spec: RunSpec, evaluator: Evaluator | None = None, *,
         if on_iteration is not None:
             on_iteration(p - 1, cost, optimizer.last_iteration())
         mean = optimizer.mean
+        if p == spec.iterations:
+            last = p
+            break
+        if should_stop is not None and should_stop():
+            stopped = last = p
+            break
         success.observe(p, mean)
         if p in wanted:
             snapshots[str(p)] = mean
         if until_success and success.first_iteration is not None:
             succeeded = p
             break
-        if should_stop is not None and p < spec.iterations and should_stop():
-            stopped = p
-            break
     final_cost = (optimizer.evaluate_mean() if optimizer.has_step
                   else float(totals(evaluator.costs(mean[None]))[0]))
+    if succeeded is None:
+        # A run stopped at success ends with the mean that met the tolerances; otherwise an
+        # elitist optimiser ends at its best evaluated mean (docs/algorithms.md, "Converging
+        # and holding").
+        final_cost = optimizer.conclude(final_cost)
+        mean = optimizer.mean
+    if last is not None:
+        success.observe(last, mean)
+        if last in wanted:
+            snapshots[str(last)] = mean
     curve.append(final_cost)
     if on_iteration is not None:
         on_iteration(len(curve) - 1, final_cost, {})

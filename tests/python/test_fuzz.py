@@ -442,7 +442,8 @@ OPTION_NAMES = [
     "kcca_t_min", "kcca_samples", "kcca_buffer_iterations", "kcca_time_stride",
     "kcca_deviations", "kcca_kernel", "kcca_width", "kcca_degree", "kcca_offset",
     "kcca_regularisation", "kcca_components", "seed", "cost_to_go", "step_size_control",
-    "step_size_target", "step_size_rate", "step_size_decay", "not_an_option", "_private",
+    "step_size_target", "step_size_rate", "step_size_decay", "step_size_max", "mean_acceptance",
+    "not_an_option", "_private",
 ]
 
 

@@ -39,6 +39,24 @@ StepSizeControl parse_step_size_control(const std::string& name) {
   fail("step_size_control must be one of 'none', 'success_rule', 'anneal', got '", name, "'");
 }
 
+std::string mean_acceptance_name(MeanAcceptance acceptance) {
+  switch (acceptance) {
+    case MeanAcceptance::kAlways: return "always";
+    case MeanAcceptance::kElitist: return "elitist";
+    case MeanAcceptance::kElitistUpdate: return "elitist_update";
+  }
+  return "?";
+}
+
+MeanAcceptance parse_mean_acceptance(const std::string& name) {
+  for (MeanAcceptance a :
+       {MeanAcceptance::kAlways, MeanAcceptance::kElitist, MeanAcceptance::kElitistUpdate})
+    if (mean_acceptance_name(a) == name) return a;
+  fail("mean_acceptance must be one of 'always' (every update stands, the paper's), 'elitist' "
+       "(a worse mean is discarded for the best), 'elitist_update' (the update applied to the "
+       "best mean instead), got '", name, "'");
+}
+
 std::string cost_to_go_name(CostToGo cost_to_go) {
   switch (cost_to_go) {
     case CostToGo::kPerStep: return "per_step";
@@ -98,6 +116,9 @@ OptimizerConfig validated(OptimizerConfig config) {
           config.step_size_rate);
   require(config.step_size_decay > 0.0 && config.step_size_decay <= 1.0,
           "step_size_decay must be in (0, 1], got ", config.step_size_decay);
+  require(config.step_size_max >= 1.0 && config.step_size_max <= kMaxStepSize,
+          "step_size_max must be in [1, ", kMaxStepSize, "] (the largest factor s of the "
+          "exploration variance; 1: never more than the covariance), got ", config.step_size_max);
   // The KCCA options are checked whatever the algorithm (PI^2 and PI^2-CMA do not use them): a
   // bad value is a mistake, and would surface only when the algorithm is changed. Kcca's
   // constructor checks the kernel and the regularisation.
@@ -216,6 +237,7 @@ void Optimizer::initialise(const Eigen::MatrixXd& initial_weights) {
   noise_ = Eigen::MatrixXd::Zero(M, columns);
   exploration_ = Eigen::MatrixXd::Zero(M, columns);
   mean_before_ = mean_;
+  best_mean_ = mean_;
   predicted_ = Eigen::VectorXd::Zero(M);
   samples_ = Eigen::MatrixXd::Zero(M, columns);
   correction_ = Eigen::MatrixXd::Zero(D, M);
@@ -366,6 +388,10 @@ void Optimizer::check_tell(double noise_free_cost) const {
               std::isfinite(noise_free_cost),
           "step_size_control 'success_rule' needs the noise-free cost J of the current mean in "
           "every tell(); pass noise_free_cost");
+  require(config_.mean_acceptance == MeanAcceptance::kAlways || std::isfinite(noise_free_cost),
+          "mean_acceptance '", mean_acceptance_name(config_.mean_acceptance),
+          "' needs the noise-free cost J of the current mean in every tell(); pass "
+          "noise_free_cost");
   require(!outer_ || std::isfinite(noise_free_cost),
           "the KCCA variants need the noise-free cost J of the current mean in every tell(); "
           "pass noise_free_cost");
@@ -477,12 +503,37 @@ void Optimizer::finish_tell(double noise_free_cost) {
       factors_[d].compute(covariances_[d]);
     }
   }
-  mean_ += correction_;
-  update_step_size(noise_free_cost);
+  // Whether the mean sampled around is better than every mean before it (false for the first).
+  const bool improved = noise_free_cost < best_noise_free_cost_;
+  const bool revisit = revisiting_;
+  revisiting_ = false;
+  if (config_.mean_acceptance == MeanAcceptance::kAlways) {
+    mean_ += correction_;  // Eq. (4)
+  } else if (revisit || !(noise_free_cost > best_noise_free_cost_)) {
+    // Not worse than the best (or the best mean itself again, whatever its J on a noisy
+    // robot): it is the best mean, and Eq. (4)'s step is taken from it.
+    best_mean_ = mean_before_;
+    mean_ += correction_;
+  } else {
+    // Worse than the best: back to the best mean. kElitist discards the step of the
+    // roll-outs drawn around the worse mean (the next ones are drawn around the best again);
+    // kElitistUpdate takes that step from the best mean.
+    mean_ = best_mean_;
+    if (config_.mean_acceptance == MeanAcceptance::kElitistUpdate)
+      mean_ += correction_;
+    else
+      revisiting_ = true;
+  }
+  // A revisit of the best mean tests no new mean: s stays as it is.
+  if (!revisit) update_step_size(noise_free_cost, improved);
+  if (std::isfinite(noise_free_cost) && !(noise_free_cost >= best_noise_free_cost_))
+    best_noise_free_cost_ = noise_free_cost;
 
   IterationRecord record;
   record.exploration_scale = scale_;
   record.noise_free_cost = noise_free_cost;
+  if (config_.mean_acceptance != MeanAcceptance::kAlways)
+    record.accepted_cost = best_noise_free_cost_;
   record.best_cost = std::numeric_limits<double>::infinity();
   record.mean_cost = 0.0;
   if (outer_) {
@@ -513,9 +564,10 @@ void Optimizer::finish_tell(double noise_free_cost) {
   asked_ = false;
 }
 
-// s after an update (docs/algorithms.md, "Step-size control"); kept in [covariance_floor, 1]:
-// never more exploration than the covariance alone, and never collapsed below its floor.
-void Optimizer::update_step_size(double noise_free_cost) {
+// s after an update (docs/algorithms.md, "Step-size control"); kept in [covariance_floor,
+// step_size_max]: by default never more exploration than the covariance alone, and never
+// collapsed below its floor. `improved`: J of the mean sampled around is below every J before.
+void Optimizer::update_step_size(double noise_free_cost, bool improved) {
   switch (config_.step_size_control) {
     case StepSizeControl::kNone: return;
     case StepSizeControl::kSuccessRule: {
@@ -527,15 +579,35 @@ void Optimizer::update_step_size(double noise_free_cost) {
       // (Rechenberg's 1/5 rule at 0.2).
       if (std::isfinite(best_noise_free_cost_)) {
         const double r = config_.step_size_rate, target = config_.step_size_target;
-        scale_ *= noise_free_cost < best_noise_free_cost_ ? std::exp(r * (1.0 - target))
-                                                          : std::exp(-r * target);
+        scale_ *= improved ? std::exp(r * (1.0 - target)) : std::exp(-r * target);
       }
-      if (!(noise_free_cost >= best_noise_free_cost_)) best_noise_free_cost_ = noise_free_cost;
+      static_cast<void>(noise_free_cost);
       break;
     }
     case StepSizeControl::kAnneal: scale_ *= config_.step_size_decay; break;
   }
-  scale_ = std::min(std::max(scale_, config_.covariance_floor), 1.0);
+  scale_ = std::min(std::max(scale_, config_.covariance_floor), config_.step_size_max);
+}
+
+double Optimizer::conclude(double noise_free_cost) {
+  require(!asked_, "conclude() ends a run after its last tell(); the samples of an ask() are "
+                   "pending");
+  require(!std::isinf(noise_free_cost), "noise_free_cost must be finite or NaN (unknown), got ",
+          noise_free_cost);
+  if (config_.mean_acceptance == MeanAcceptance::kAlways) return noise_free_cost;
+  require(std::isfinite(noise_free_cost), "mean_acceptance '",
+          mean_acceptance_name(config_.mean_acceptance),
+          "' needs J of the current mean in conclude(); got ", noise_free_cost);
+  // The best mean itself (after a rejection), or a mean not worse than the best: it stays.
+  if (revisiting_ || !(noise_free_cost > best_noise_free_cost_)) {
+    if (!(noise_free_cost >= best_noise_free_cost_)) best_noise_free_cost_ = noise_free_cost;
+    best_mean_ = mean_;
+    revisiting_ = true;  // the mean is the best one: a further conclude() or tell() keeps it
+    return noise_free_cost;
+  }
+  mean_ = best_mean_;
+  revisiting_ = true;
+  return best_noise_free_cost_;
 }
 
 void Optimizer::step() {

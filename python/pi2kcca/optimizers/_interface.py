@@ -54,6 +54,11 @@ class PolicyOptimizer(Protocol):
     def evaluate_mean(self) -> float:
         """J of the current mean on the built-in cost (``has_step`` only)."""
 
+    def conclude(self, noise_free_cost: float) -> float:
+        """The end of a run: J of the current mean, which no roll-outs were drawn around. An
+        optimiser that keeps its best mean may go back to it (``mean`` then changes); returns J
+        of the mean kept."""
+
     def history(self) -> dict[str, list[Any]]:
         """Per iteration (one value per tell() or step()), by name; e.g. best_cost."""
 

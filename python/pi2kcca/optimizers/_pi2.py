@@ -127,6 +127,9 @@ class Pi2Optimizer:
     def evaluate_mean(self) -> float:
         return float(self.core.evaluate_mean())
 
+    def conclude(self, noise_free_cost: float) -> float:
+        return float(self.core.conclude(noise_free_cost))
+
     def history(self) -> dict[str, list[Any]]:
         return {k: to_jsonable(v) for k, v in self.core.history.items()}
 

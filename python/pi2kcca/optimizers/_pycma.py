@@ -131,6 +131,9 @@ class PycmaOptimizer:
     def evaluate_mean(self) -> float:
         raise RuntimeError(f"{self.name} has no built-in cost: evaluate its mean yourself")
 
+    def conclude(self, noise_free_cost: float) -> float:
+        return noise_free_cost  # pycma's mean stands as it is
+
     def history(self) -> dict[str, list[Any]]:
         return {k: list(v) for k, v in self._history.items()}
 

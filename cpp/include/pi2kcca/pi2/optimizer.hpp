@@ -34,6 +34,20 @@ enum class StepSizeControl {
   kAnneal,       ///< s <- step_size_decay s after every update
 };
 
+/// Which mean an update starts from (docs/algorithms.md, "Converging and holding (issue 26)").
+/// tell() knows J of the mean the roll-outs were drawn around (noise_free_cost); the elitist
+/// readings keep the best such mean and its J, and never let a worse one stand.
+enum class MeanAcceptance {
+  kAlways,  ///< every update is applied to the mean sampled around: Eq. (4) as written
+  /// A mean worse than the best evaluated one is discarded: the next roll-outs are drawn
+  /// around the best mean again (this iteration's mean update is not applied; with PI^2-CMA
+  /// the covariance still learns from its roll-outs).
+  kElitist,
+  /// As kElitist, but this iteration's correction (from roll-outs around the worse mean) is
+  /// applied to the best mean instead of being discarded.
+  kElitistUpdate,
+};
+
 /// What step() tells the update as the cost-to-go S_{k,i} of Eq. (3).
 enum class CostToGo {
   kPerStep,  ///< sum_{j >= i} c_{k,j}: Eq. (3) as written (the default)
@@ -59,6 +73,10 @@ CostToGo parse_cost_to_go(const std::string& name);
 std::string credit_name(Credit credit);
 Credit parse_credit(const std::string& name);
 
+/// "always", "elitist", "elitist_update".
+std::string mean_acceptance_name(MeanAcceptance acceptance);
+MeanAcceptance parse_mean_acceptance(const std::string& name);
+
 /// "none", "success_rule", "anneal".
 std::string step_size_control_name(StepSizeControl control);
 StepSizeControl parse_step_size_control(const std::string& name);
@@ -72,6 +90,10 @@ Algorithm parse_algorithm(const std::string& name);
 /// movement a joint can make (the presets use 30 to 3000). Larger values gave costs near the
 /// overflow of a double (J = 2.8e304 at 1e300) without a word.
 constexpr double kMaxExploration = 1e12;
+
+/// The largest step_size_max accepted: s multiplies the variance, so 1e4 is a standard
+/// deviation 100 times the covariance's (a bound against a typo, not a recommendation).
+constexpr double kMaxStepSize = 1e4;
 
 struct OptimizerConfig {
   Algorithm algorithm = Algorithm::kPi2Cma;
@@ -107,6 +129,14 @@ struct OptimizerConfig {
   double step_size_rate = 0.5;
   /// kAnneal: s is multiplied by this after every update (in (0, 1]).
   double step_size_decay = 0.995;
+  /// The largest s (in [1, kMaxStepSize]): 1 (the default) never explores more than the
+  /// covariance alone; above 1 the success rule may grow the exploration and the mean's step
+  /// while J of the mean keeps improving (docs/algorithms.md, "Converging and holding").
+  double step_size_max = 1.0;
+  /// Whether a mean worse than the best evaluated one stands (kAlways, the paper's) or the
+  /// best comes back (kElitist, kElitistUpdate). The elitist readings need noise_free_cost in
+  /// every tell(); the success rule then counts as a success a mean better than the best.
+  MeanAcceptance mean_acceptance = MeanAcceptance::kAlways;
   /// step(): Eq. (3)'s cost-to-go per step (default) or the total cost at every step (as
   /// tell() of K totals does). The per-step reading converges above the minimum of J.
   CostToGo cost_to_go = CostToGo::kPerStep;
@@ -137,6 +167,9 @@ struct IterationRecord {
   /// shift and the way back to the mean the latest fit's samples were drawn around.
   Eigen::VectorXd shift_size, shift_cosine;
   double exploration_scale = 1.0;  ///< s the next iteration explores with (step-size control)
+  /// The lowest noise-free J of a mean so far, this iteration's included: J of the mean the
+  /// elitist readings keep (mean_acceptance; NaN with kAlways).
+  double accepted_cost = std::numeric_limits<double>::quiet_NaN();
   std::string note;
 };
 
@@ -173,12 +206,18 @@ class Optimizer {
   /// totals (then joint d's every step sees its own total). On bad input nothing changes.
   void tell_per_joint(const Eigen::Ref<const RowMatrixXd>& costs,
                       double noise_free_cost = std::numeric_limits<double>::quiet_NaN());
+  /// The end of a run: J of the current mean, which no roll-outs were drawn around (the run
+  /// loop's last evaluation). With an elitist mean_acceptance the best evaluated mean comes
+  /// back if this one is worse, so that a run ends at its best mean; with kAlways nothing
+  /// changes. Returns J of the mean kept. Allocates nothing.
+  double conclude(double noise_free_cost);
   /// One whole iteration on the built-in task, in C++. Allocates nothing.
   void step();
   /// J (the cost's total) of the current mean on the built-in task. Allocates nothing.
   double evaluate_mean();
 
-  /// Current mean weights (D x M).
+  /// Current mean weights (D x M): the mean the next ask() samples around (with an elitist
+  /// mean_acceptance the best evaluated mean, or the update's step from it).
   const Eigen::MatrixXd& mean() const { return mean_; }
   /// Current exploration covariance of joint d (M x M).
   const Eigen::MatrixXd& covariance(int d) const;
@@ -228,7 +267,7 @@ class Optimizer {
 
   void initialise(const Eigen::MatrixXd& initial_weights);
   void sample();
-  void update_step_size(double noise_free_cost);
+  void update_step_size(double noise_free_cost, bool improved);
   void check_tell(double noise_free_cost) const;
   // After the mean update's corrections are known: Eq. (7), the mean, s and the history.
   void finish_tell(double noise_free_cost);
@@ -267,6 +306,10 @@ class Optimizer {
   bool asked_ = false;
   double scale_ = 1.0;  // s of the step-size control
   double best_noise_free_cost_ = std::numeric_limits<double>::quiet_NaN();
+  // The elitist mean_acceptance: the mean of best_noise_free_cost_ (D x M), and whether the
+  // mean sampled around is that best mean again (after a rejection: no new mean was tested).
+  Eigen::MatrixXd best_mean_;
+  bool revisiting_ = false;
   std::vector<IterationRecord> history_;
 };
 
