@@ -312,6 +312,11 @@ def versions() -> dict[str, str]:
 # --- Stored runs ------------------------------------------------------------------------------
 
 
+# Optimiser options added after records were first written, with the value that does what the
+# library did before them (docs/algorithms.md, "Converging and holding (issue 26)").
+OPTIONS_ADDED = {"mean_acceptance": "always", "step_size_max": 1.0}
+
+
 def load_stored_run(spec: RunSpec, runs_dir: Path) -> RunRecord | None:
     """The stored record of a run if there is one made with the same settings; None if there is
     none (or it is unreadable, e.g. from a disk that filled up: the run is simply redone).
@@ -320,13 +325,18 @@ def load_stored_run(spec: RunSpec, runs_dir: Path) -> RunRecord | None:
     record = read_run_record(path)
     if record is None:
         return None
-    stored = {**record.settings(), "pi2kcca_version": record.pi2kcca_version,
-              "options": record.options}
     expected = spec.settings()
     # The library's version and the optimiser's full configuration count too: a stored run
     # from another version, or made when a default was different, is not this run.
     expected["pi2kcca_version"] = pi2kcca.__version__
     expected["options"] = recorded_options(spec)
+    options = record.options
+    if isinstance(options, dict):
+        # A record from before an option existed was made with what its default does now.
+        options = {**{k: v for k, v in OPTIONS_ADDED.items() if k in expected["options"]},
+                   **options}
+    stored = {**record.settings(), "pi2kcca_version": record.pi2kcca_version,
+              "options": options}
     for key in [*expected, *(k for k in stored if k not in expected)]:
         value = expected.get(key)
         if stored.get(key) != value:

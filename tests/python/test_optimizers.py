@@ -173,6 +173,9 @@ def test_a_new_optimizer_is_one_registration(task):
             self._best.append(float(np.min(np.asarray(costs).sum(axis=-1)
                                            if np.ndim(costs) == 2 else costs)))
 
+        def conclude(self, noise_free_cost):
+            return noise_free_cost  # the end of a run: the mean stands
+
         def history(self):
             return {"best_cost": list(self._best)}
 
