@@ -44,6 +44,15 @@ VARIANTS = {
     "elitist_update+success": {"mean_acceptance": "elitist_update", **SUCCESS},
     "elitist_update+success,max=4": {"mean_acceptance": "elitist_update", **SUCCESS,
                                      "step_size_max": 4.0},
+    "elitist_update+success,max=10": {"mean_acceptance": "elitist_update", **SUCCESS,
+                                      "step_size_max": 10.0},
+    "elitist_update+success,rate=2": {"mean_acceptance": "elitist_update", **SUCCESS,
+                                      "step_size_rate": 2.0},
+    "elitist_update+success,rate=2,max=4": {"mean_acceptance": "elitist_update", **SUCCESS,
+                                            "step_size_rate": 2.0, "step_size_max": 4.0},
+    "elitist+success,rate=2,max=4": {**ELITIST, **SUCCESS, "step_size_rate": 2.0,
+                                     "step_size_max": 4.0},
+    "elitist_update": {"mean_acceptance": "elitist_update"},
     "success,max=4": {**SUCCESS, "step_size_max": 4.0},
 }
 
