@@ -200,7 +200,7 @@ void bind_pi2(py::module_& m) {
             c.step_size_control = parse_step_size_control(v);
           },
           "A step size s on top of the covariance, roll-outs drawn from N(0, s Sigma_d), s in "
-          "[covariance_floor, 1]: 'none' (s = 1, the paper's), 'success_rule' (s grows after "
+          "[covariance_floor, step_size_max]: 'none' (s = 1, the paper's), 'success_rule' (s grows after "
           "an update that brought J of the mean below every J before, shrinks otherwise) or 'anneal' (s <- "
           "step_size_decay s every update).")
       .def_property(

@@ -27,7 +27,8 @@ enum class Algorithm { kPi2, kPi2Cma, kPi2Kcca, kPi2CmaKcca };
 
 /// A scalar step size on top of the exploration covariance (docs/algorithms.md, "Step-size
 /// control"): the roll-outs explore with s Sigma_d, where s (a factor of the variance) starts at
-/// 1 and stays in [covariance_floor, 1]. The paper has no such factor (kNone, the default).
+/// 1 and stays in [covariance_floor, step_size_max] (step_size_max 1 by default). The paper has
+/// no such factor (kNone, the default).
 enum class StepSizeControl {
   kNone,         ///< s = 1 throughout: PI^2 and PI^2-CMA as the paper writes them
   kSuccessRule,  ///< s grows when J of the mean falls below every J before, shrinks otherwise
