@@ -6,7 +6,8 @@ Definitions (also in ``results.json`` under ``definitions`` and in docs/experime
 
 - the *learning curve* of a run is the noise-free cost J (Eq. (17)) of the mean weights after
   p = 0, 1, ..., P updates (P + 1 values; p = 0 is the demonstration's DMP);
-- the *final cost* is J after the last update, J_P (``Optimizer.evaluate_mean()``);
+- the *final cost* is J after the last update, J_P (``Optimizer.evaluate_mean()``; with an
+  elitist ``mean_acceptance`` J of the best mean evaluated, ``Optimizer.conclude()``);
 - the *decline rate* is (J_0 - J_P) / J_0, the paper's "cost reduction from the first to the
   last iteration" (Table 5 averages it over the repeats).
 """
