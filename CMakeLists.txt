@@ -25,9 +25,12 @@ option(PI2KCCA_BUILD_BENCHMARKS "Build the C++ benchmark binary" ON)
 # The Python module is built when scikit-build-core drives the build (it defines SKBUILD),
 # or on request for a developer build.
 option(PI2KCCA_BUILD_PYTHON "Build the pybind11 module" OFF)
+# PI2KCCA_WHEEL_TESTS (OFF) adds the gtest suite to that build: scripts/test.sh sets it, so that
+# CI compiles the Release core once for the package, the demo and the C++ tests.
+option(PI2KCCA_WHEEL_TESTS "Build the gtest executable in the scikit-build-core build too" OFF)
 if(DEFINED SKBUILD)
   set(PI2KCCA_BUILD_PYTHON ON)
-  set(PI2KCCA_BUILD_TESTS OFF)
+  set(PI2KCCA_BUILD_TESTS ${PI2KCCA_WHEEL_TESTS})
   # The demo comes with the package (.venv/bin/pi2kcca_demo), from the same build of the core.
   set(PI2KCCA_BUILD_APPS ON)
   set(PI2KCCA_BUILD_BENCHMARKS OFF)

@@ -4,8 +4,18 @@
 # virtual environment .venv/ with the pi2kcca package built from this checkout and its Python
 # dependencies (numpy, pytest, and Ray for the Ray executor's tests; pybind11 and
 # scikit-build-core only inside pip's build).
+#
+# With --with-tests (scripts/test.sh) the same build compiles the gtest suite too, in
+# build/<wheel tag>/, so that the Release core is compiled once for everything.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+config=()
+case "${1:-}" in
+  "") ;;
+  --with-tests) config=(--config-settings=cmake.define.PI2KCCA_WHEEL_TESTS=ON) ;;
+  *) echo "setup: unknown argument '$1'; expected none or --with-tests" >&2; exit 2 ;;
+esac
 
 APT_PACKAGES=(cmake ninja-build g++ libeigen3-dev liborocos-kdl-dev liburdfdom-dev
               liburdfdom-headers-dev libgtest-dev nlohmann-json3-dev libtomlplusplus-dev
@@ -37,7 +47,7 @@ echo "setup: building the C++ core, the Python module and pi2kcca_demo, and inst
 echo "setup: with the Python dependencies into .venv (3-6 minutes on 2 cores from scratch)"
 log=$(mktemp -t pi2kcca-setup.XXXXXX)
 set +e
-.venv/bin/python -m pip install -v ".[test,ray]" 2>&1 | tee "$log" |
+.venv/bin/python -m pip install -v "${config[@]}" ".[test,ray]" 2>&1 | tee "$log" |
   grep --line-buffered -E '^ *\[[0-9]+/[0-9]+\] ' | sed -u 's/^ */setup:   /'
 status=${PIPESTATUS[0]}
 set -e

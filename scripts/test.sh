@@ -3,11 +3,17 @@
 # then the Python suite through pytest.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh
-cmake -S . -B build/cpp -G Ninja -DCMAKE_BUILD_TYPE=Release
-cmake --build build/cpp
-ctest --test-dir build/cpp --output-on-failure
-# The demo binary just built, for the test that compares it with the Python entry points
-# (tests/python/test_determinism.py).
-export PI2KCCA_DEMO="$PWD/build/cpp/cpp/pi2kcca_demo"
+# One Release build of the core for the Python module, the demo and the gtest suite: pip's, in
+# build/<wheel tag>/ (pyproject.toml's build-dir), with the tests added (setup.sh --with-tests).
+bash scripts/setup.sh --with-tests
+tree=$(ls -td build/cp*/ 2>/dev/null | while read -r d; do
+  [ -f "$d/tests/cpp/CTestTestfile.cmake" ] && echo "$d" && break; done)
+if [ -z "$tree" ]; then
+  echo "test: no build/<wheel tag>/ with the gtest suite after setup.sh --with-tests" >&2
+  exit 1
+fi
+ctest --test-dir "$tree" --output-on-failure
+# The demo binary of that build, installed with the package, for the test that compares it with
+# the Python entry points (tests/python/test_determinism.py).
+export PI2KCCA_DEMO="$PWD/.venv/bin/pi2kcca_demo"
 .venv/bin/python -m pytest tests/python

@@ -11,8 +11,9 @@
   model, a warm start): the demo's roll-outs, costs, success and final errors are the actual
   robot's, as the Python run's are.
 
-The demo binary is $PI2KCCA_DEMO (scripts/test.sh builds build/cpp and sets it); without it,
-the test builds the demo into $PI2KCCA_DEMO_BUILD_DIR (default build/cpp) itself.
+The demo binary is $PI2KCCA_DEMO (scripts/test.sh sets it to .venv/bin/pi2kcca_demo, built with
+the module); without it, the test builds the demo into $PI2KCCA_DEMO_BUILD_DIR (default
+build/cpp) itself.
 """
 
 from __future__ import annotations
@@ -110,7 +111,7 @@ def test_a_sweep_is_bit_identical_across_runs_and_worker_counts(tmp_path):
 
 def demo_binary() -> Path:
     """$PI2KCCA_DEMO, or the demo built (incrementally: a no-op when it is up to date) in
-    $PI2KCCA_DEMO_BUILD_DIR (default build/cpp, where scripts/test.sh builds it)."""
+    $PI2KCCA_DEMO_BUILD_DIR (default build/cpp, the plain CMake build)."""
     given = os.environ.get("PI2KCCA_DEMO")
     if given:
         path = Path(given)
