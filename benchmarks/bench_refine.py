@@ -15,8 +15,12 @@ Variants (the choice by measurement, docs/algorithms.md): the default (Broyden-c
 the end target corrected too), B = I throughout (plain iterative learning control), and the via
 targets only (the end target left where the task puts it).
 
+With ``--mujoco`` the robot is executed on MuJoCo (``MujocoEvaluator(task, robot_seed=...)``:
+the actual robot's geometry and dynamics, tracked by a controller that knows only the planning
+model), the default variant only: the trials are then simulated executions with tracking errors.
+
 Run: ``.venv/bin/python benchmarks/bench_refine.py`` (``--quick``: 5 robots,
-the default variant only).
+the default variant only; ``--mujoco``).
 """
 
 from __future__ import annotations
@@ -37,10 +41,15 @@ VARIANTS = {"default": (), "B = I": (("broyden", False),),
             "via only": (("correct_end", False),)}
 
 
-def one(preset, options, robot_seed, iterations):
-    spec = RunSpec(resolve_task(preset), "error_informed", 0, 0, iterations, options, (),
-                   "model", robot_seed)
-    record = run(spec)
+def one(preset, options, robot_seed, iterations, mujoco=False):
+    source = resolve_task(preset)
+    spec = RunSpec(source, "error_informed", 0, 0, iterations, options, (), "model", robot_seed)
+    evaluator = None
+    if mujoco:
+        from pi2kcca.evaluators import MujocoEvaluator
+
+        evaluator = MujocoEvaluator(task_of(source), robot_seed=robot_seed)
+    record = run(spec, evaluator)
     s = record.success
     return {"first_via": s.max_via_error_curve_mm[0], "first_end": s.end_error_curve_mm[0],
             "rollouts": s.rollouts_to_success, "at_end": s.at_end, "reached": s.reached,
@@ -53,13 +62,15 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--iterations", type=int, default=ITERATIONS)
     parser.add_argument("--presets", nargs="+", default=list(PRESETS))
+    parser.add_argument("--mujoco", action="store_true",
+                        help="execute the robot on MuJoCo (the default variant only)")
     args = parser.parse_args()
     repeats = 5 if args.quick else 20
-    variants = {"default": ()} if args.quick else VARIANTS
+    variants = {"default": ()} if args.quick or args.mujoco else VARIANTS
     started = time.perf_counter()
     print(f"pi2kcca {pi2kcca.__version__}; error-informed refinement from the model's warm "
           f"start, {repeats} robots per preset, {args.iterations} iterations (1 robot trial "
-          "each)")
+          "each)" + (", the robot executed on MuJoCo" if args.mujoco else ""))
     for preset in args.presets:
         robots = [derive_seed(0, preset, "robot", r) for r in range(repeats)]
         model_j = warm_start(task_of(resolve_task(preset)), "model").cost
@@ -69,7 +80,7 @@ def main() -> None:
               f"{'reached, kept':>15}{'final via mm':>14}{'final end mm':>14}{'J ratio':>9}")
         for label, options in variants.items():
             t0 = time.perf_counter()
-            out = [one(preset, options, seed, args.iterations) for seed in robots]
+            out = [one(preset, options, seed, args.iterations, args.mujoco) for seed in robots]
             first = [o["first_via"] for o in out]
             m = median_rollouts_to_success([o["rollouts"] for o in out])
             reached = sum(o["reached"] for o in out)
