@@ -34,23 +34,31 @@ def _hold(task, q):
             "accelerations": np.zeros((n_steps, n))}
 
 
-@pytest.mark.parametrize("name", ["scara-two-via", "sawyer-one-via"])
-def test_mujoco_model_has_our_kinematics(name):
-    # MuJoCo's URDF import with the locked joint welded: its body frames must be our FK's.
-    task = pi2kcca.load_task(name)
-    sim = Simulator(task)
-    solver = pi2kcca.KinematicsSolver(task.chain)
+def tool_frames_agree(sim, task, chain, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """At 5 random joint readings q within the task's limits: MuJoCo's tool frame must be the
+    forward kinematics of ``chain`` (to 1e-9). Returns (q, MuJoCo's tool position) of each."""
+    solver = pi2kcca.KinematicsSolver(chain)
     data = mujoco.MjData(sim.model)
-    rng = np.random.default_rng(0)
+    site = sim.model.site("tip").id
+    rng = np.random.default_rng(seed)
     lower, upper = np.asarray(task.chain.lower_limits), np.asarray(task.chain.upper_limits)
+    out = []
     for _ in range(5):
         q = rng.uniform(lower, upper)
         data.qpos[:] = q
         mujoco.mj_kinematics(sim.model, data)
         pose = np.asarray(solver.forward_kinematics(q))
-        site = sim.model.site("tip").id
         np.testing.assert_allclose(data.site_xpos[site], pose[:3, 3], atol=1e-9)
         np.testing.assert_allclose(data.site_xmat[site].reshape(3, 3), pose[:3, :3], atol=1e-9)
+        out.append((q, data.site_xpos[site].copy()))
+    return out
+
+
+@pytest.mark.parametrize("name", ["scara-two-via", "sawyer-one-via"])
+def test_mujoco_model_has_our_kinematics(name):
+    # MuJoCo's URDF import with the locked joint welded: its body frames must be our FK's.
+    task = pi2kcca.load_task(name)
+    tool_frames_agree(Simulator(task), task, task.chain, 0)
 
 
 @pytest.mark.parametrize("name", ["scara-two-via", "sawyer-one-via"])

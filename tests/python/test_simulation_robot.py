@@ -42,23 +42,15 @@ def gap():
 def test_mujoco_body_frames_are_the_actual_robots_kinematics(name, seed):
     # The calibration errors in the MuJoCo model: its tool frame at joint readings q must be
     # the perturbed KDL chain's (perturbed_chain, C++), not the model's.
+    from test_simulation import tool_frames_agree
+
     task = pi2kcca.load_task(name)
     robot = task.actual_robot(seed)
-    sim = Simulator(task, threads=1, robot=robot)
-    actual, model = (pi2kcca.KinematicsSolver(robot.chain), pi2kcca.KinematicsSolver(task.chain))
-    data = mujoco.MjData(sim.model)
-    site = sim.model.site("tip").id
-    rng = np.random.default_rng(1)
-    lower, upper = np.asarray(task.chain.lower_limits), np.asarray(task.chain.upper_limits)
-    for _ in range(5):
-        q = rng.uniform(lower, upper)
-        data.qpos[:] = q
-        mujoco.mj_kinematics(sim.model, data)
-        pose = np.asarray(actual.forward_kinematics(q))
-        np.testing.assert_allclose(data.site_xpos[site], pose[:3, 3], atol=1e-9)
-        np.testing.assert_allclose(data.site_xmat[site].reshape(3, 3), pose[:3, :3], atol=1e-9)
+    model = pi2kcca.KinematicsSolver(task.chain)
+    for q, tool in tool_frames_agree(Simulator(task, threads=1, robot=robot), task,
+                                     robot.chain, 1):
         # ... and the errors are big enough that this is not the model's frame.
-        assert np.linalg.norm(data.site_xpos[site] - model.position(q)) > 1e-3
+        assert np.linalg.norm(tool - model.position(q)) > 1e-3
 
 
 def test_with_zero_errors_the_robot_is_the_planning_model(tmp_path):
