@@ -3,6 +3,7 @@ numbers, names and files; sweep files; the output folders that report and status
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from bad_inputs import (
@@ -145,6 +146,9 @@ def cli_run_cases(corpus: Corpus) -> None:
         ("output-below-a-file", lambda f: str(write(f, "file", "x") / "out"), ("file",)),
         ("output-in-proc", lambda f: "/proc/pi2kcca-census/out", ("/proc",)),
         ("output-empty", lambda f: "", ("output",)),
+        # A folder whose run.json is not a run record (issue 27 item 6: never replaced unasked).
+        ("output-with-a-foreign-run-json", lambda f: str(write(f, "out/run.json", "{}").parent),
+         ("not a readable run record", "--force")),
     ]:
         corpus.cli(cls, f"run-{name}",
                    lambda folder, m=make: ["run", "scara-one-via", "--iterations", "1",
@@ -254,6 +258,19 @@ def cli_reproduce_cases(corpus: Corpus) -> None:
         corpus.cli(cls, f"reproduce-{name}",
                    lambda folder, m=make: ["reproduce", *base, "--output", m(folder)], words,
                    text=f"pi2kcca reproduce --output <{name}>")
+    # A folder that holds another experiment (issue 27 item 6): refused, never mixed into.
+    other = json.dumps({"format": "pi2kcca.plan", "format_version": 1, "kind": "reproduce",
+                        "runs": [{"key": "x", "file": "runs/other/pi2/repeat-000.json",
+                                  "settings": {}}]})
+    for name, plan, words in [("of-another-experiment", other, ("holds another reproduce",
+                                                                 "--force")),
+                              ("with-a-damaged-plan", "{", ("unreadable plan.json", "--force")),
+                              ("of-a-sweep", other.replace('"reproduce"', '"sweep"'),
+                               ("holds another sweep",))]:
+        corpus.cli(cls, f"reproduce-output-{name}",
+                   lambda folder, plan=plan: ["reproduce", *base, "--output",
+                                              str(write(folder, "out/plan.json", plan).parent)],
+                   words, text=f"pi2kcca reproduce --output <a folder {name}>")
     corpus.cli(cls, "reproduce-control", lambda folder: ["reproduce", *base, "--output",
                                                          str(folder / "out")],
                expect="accept", status=0,
