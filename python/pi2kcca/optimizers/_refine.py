@@ -114,6 +114,11 @@ class RefineOptimizer:
         h["trust_radius_mm"].append(1000.0 * last.trust_radius)
         h["solver_iterations"].append(int(last.solver_iterations))
 
+    def conclude(self, noise_free_cost: float) -> float:
+        # The last re-solve stands: its cost is known but not its measurement, which the trust
+        # region would need to judge it (a worse trial is undone only once it is measured).
+        return noise_free_cost
+
     def step(self) -> float:
         raise RuntimeError(f"{NAME} has no built-in step: use ask() and tell()")
 
