@@ -149,7 +149,7 @@ def test_a_baseline_runs_through_the_same_loop_and_checks_its_options(task):
         check_options(task, "nope", {})
 
 
-def test_a_new_optimizer_is_one_registration(task):
+def test_a_new_optimizer_is_one_registration(task, monkeypatch):
     # A trivial optimiser (random search around a fixed mean) joins the loop by registering.
     class Still:
         name = "still"
@@ -186,10 +186,13 @@ def test_a_new_optimizer_is_one_registration(task):
             return {"algorithm": "still"}
 
     name = "still-test-optimizer"
-    if name not in optimizer_names():
-        register(OptimizerInfo(name, "still", "still", "baseline",
-                               create=lambda task, seed, options, cost, initial: Still(task, seed),
-                               check=lambda task, options: None))
+    # Registered for this test only: the registry is the package's, which other tests list.
+    from pi2kcca.optimizers import _interface
+
+    monkeypatch.setattr(_interface, "_REGISTRY", dict(_interface._REGISTRY))
+    register(OptimizerInfo(name, "still", "still", "baseline",
+                           create=lambda task, seed, options, cost, initial: Still(task, seed),
+                           check=lambda task, options: None))
     record = run(spec(name, iterations=2))
     assert record.learning_curve[0] == record.learning_curve[-1]  # the mean never moves
     assert len(record.history["best_cost"]) == 2
