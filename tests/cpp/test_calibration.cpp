@@ -335,8 +335,16 @@ TEST(CalibrationTaskFile, WithoutTheTablesATaskIsTheSame) {
       expect_throws_with([&] { (void)task.actual_robot(0); }, {"has no actual robot"});
       continue;
     }
-    // The planning side of a gap preset is its task-space twin's, bit for bit.
-    const Task twin_task = pi2kcca::load_task(name.substr(0, name.size() - 4) + "-task");
+    // The planning side of a gap preset is its task-space twin's, bit for bit, but for the
+    // SCARA's first via point, which scara-two-via-gap moves inside the arm's reach (the
+    // paper's is 0.8 mm inside it, out of reach on half of the gap's robots; docs/tasks.md).
+    std::string twin_text = pi2kcca::preset_toml(name.substr(0, name.size() - 4) + "-task");
+    if (name == "scara-two-via-gap") {
+      const std::string paper = "position_cm = [18.2, 8.1, 0.0]";
+      ASSERT_NE(twin_text.find(paper), std::string::npos);
+      twin_text.replace(twin_text.find(paper), paper.size(), "position_cm = [16.9, 7.5, 0.0]");
+    }
+    const Task twin_task = Task::from_toml(twin_text);
     const pi2kcca::Trajectory t = task.dmp().rollout(task.grid());
     EXPECT_EQ(task.cost().evaluate(t), twin_task.cost().evaluate(t)) << name;
     EXPECT_EQ(task.dmp().weights(), twin_task.dmp().weights()) << name;
