@@ -155,7 +155,9 @@ TEST(MeanAcceptance, SuccessRuleAboveOneByHand) {
 TEST(MeanAcceptance, HoldsOnAViaPointProblem) {
   // step() on the SCARA-like problem: the accepted J is the running minimum of the J of the
   // means sampled around, the mean after conclude() is the best evaluated one (its J is that
-  // minimum), and after the first iteration step() allocates nothing.
+  // minimum), and after the first iteration step() allocates nothing for PI^2 and PI^2-CMA
+  // (the KCCA variants allocate in their fits and records, as without an elitist acceptance:
+  // Pi2.StepAllocatesNothing checks the same two).
   const pi2kcca::testing::Problem p = pi2kcca::testing::scara_like();
   for (MeanAcceptance acceptance : {MeanAcceptance::kElitist, MeanAcceptance::kElitistUpdate}) {
     for (Algorithm a : {Algorithm::kPi2, Algorithm::kPi2Cma, Algorithm::kPi2CmaKcca}) {
@@ -170,7 +172,8 @@ TEST(MeanAcceptance, HoldsOnAViaPointProblem) {
       c.seed = 3;
       Optimizer o(p.dmp, p.cost, c);
       o.step();
-      Eigen::internal::set_is_malloc_allowed(false);
+      const bool allocation_free = a != Algorithm::kPi2CmaKcca;
+      Eigen::internal::set_is_malloc_allowed(!allocation_free);
       for (int i = 0; i < 3; ++i) o.step();
       Eigen::internal::set_is_malloc_allowed(true);
       for (int i = 0; i < 56; ++i) o.step();
