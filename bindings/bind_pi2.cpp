@@ -112,11 +112,14 @@ void bind_pi2(py::module_& m) {
         out["kcca_whiten"] = paper.whiten;
         out["kcca_best"] = paper.best;
         out["kcca_buffer_iterations"] = paper.buffer_iterations;
+        // And Eq. (4) as written, which the first release applied to every mean (the default
+        // is elitist now; pi2kcca.paper_update() is this option alone).
+        out["mean_acceptance"] = mean_acceptance_name(MeanAcceptance::kAlways);
         return out;
       },
-      "The optimiser options of the paper's literal reading of the KCCA outer loop (the first "
-      "release's defaults, which reproduce its results bit for bit): Optimizer(dmp, cost, "
-      "**pi2kcca.kcca_paper_reading()).");
+      "The optimiser options of the paper's literal reading of the KCCA outer loop and of "
+      "Eq. (4) (the first release's defaults, which reproduce its results bit for bit): "
+      "Optimizer(dmp, cost, **pi2kcca.kcca_paper_reading()).");
 
   py::class_<OptimizerConfig>(m, "OptimizerConfig",
                               "Every option of the optimiser; pass them by keyword.")

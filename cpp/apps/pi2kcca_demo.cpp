@@ -39,7 +39,7 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: pi2kcca_demo [TASK] [--algorithm A] [--iterations N] [--seed S] [--exploration X]\n"
-    "                    [--warm-start W] [--output DIR | --output FILE.json]\n"
+    "                    [--warm-start W] [--paper-update] [--output DIR | --output FILE.json]\n"
     "  TASK           a preset (`pi2kcca tasks` lists them: scara-one-via, scara-two-via,\n"
     "                 sawyer-one-via, their -task twins and the -gap presets) or a task file\n"
     "                 (default: scara-two-via)\n"
@@ -48,6 +48,8 @@ constexpr const char* kUsage =
     "  --seed         the optimiser's seed, and the draw of the task's actual robot where its\n"
     "                 file has one ([robot.actual], the -gap presets; default: 0)\n"
     "  --exploration  lambda_init (default: the task's)\n"
+    "  --paper-update Eq. (4) for every mean, as the paper writes it (mean_acceptance always;\n"
+    "                 the default is elitist_update, as `pi2kcca run`'s)\n"
     "  --warm-start   where learning starts: demonstration (the demonstration's DMP), model\n"
     "                 (the task's cost minimised on the planning model) or kinematic (the\n"
     "                 minimum-jerk path through the via configurations); default: the task\n"
@@ -92,6 +94,7 @@ struct Options {
   std::uint64_t seed = 0;
   std::optional<double> exploration;
   std::optional<pi2kcca::WarmStart> warm_start;
+  bool paper_update = false;
   std::optional<std::string> output;
 };
 
@@ -129,6 +132,8 @@ bool parse(int argc, char** argv, Options& options) {
       options.exploration = parse_double(arg, value());
     } else if (arg == "--warm-start") {
       options.warm_start = parse_warm_start(value());
+    } else if (arg == "--paper-update") {
+      options.paper_update = true;
     } else if (arg == "--output") {
       options.output = value();
       if (options.output->empty())
@@ -169,6 +174,7 @@ int main(int argc, char** argv) {
     config.algorithm = pi2kcca::parse_algorithm(options.algorithm);
     config.exploration = options.exploration.value_or(task.exploration());
     config.seed = options.seed;
+    if (options.paper_update) config.mean_acceptance = pi2kcca::MeanAcceptance::kAlways;
     const int iterations = options.iterations.value_or(task.iterations());
     // The old form, a .json file, takes the record alone; anything else is a run folder,
     // checked before the run so that a folder that cannot be written costs no wait.
@@ -226,12 +232,16 @@ int main(int argc, char** argv) {
     success.observe(0, optimizer.mean());
     for (int p = 1; p <= iterations; ++p) {
       optimizer.step();
-      success.observe(p, optimizer.mean());
+      // The last update's mean is observed after conclude() (below), as in runs.run.
+      if (p < iterations) success.observe(p, optimizer.mean());
       // Update p rolled out the mean after p - 1 updates beside its samples and recorded its
       // J: that completes line p - 1 without a roll-out of its own.
       print_iteration(p - 1, optimizer.history().back().noise_free_cost);
     }
-    const double cost = optimizer.evaluate_mean();  // J after the last update
+    // J after the last update, told to the optimiser: an elitist one (the default
+    // mean_acceptance) ends at its best evaluated mean if the last candidate is worse.
+    const double cost = optimizer.conclude(optimizer.evaluate_mean());
+    success.observe(iterations, optimizer.mean());
     print_iteration(iterations, cost);
     const double initial = optimizer.history().front().noise_free_cost;
 
@@ -278,6 +288,7 @@ int main(int argc, char** argv) {
       settings.seed = options.seed;
       settings.iterations = iterations;
       settings.exploration = options.exploration;
+      settings.paper_update = options.paper_update;
       settings.start = start;
       settings.command = pi2kcca::demo::command_line("pi2kcca_demo", argc, argv);
       const auto record = pi2kcca::demo::run_record(task, settings, optimizer, success, cost,

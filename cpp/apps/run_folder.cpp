@@ -260,6 +260,7 @@ Json run_record(const Task& task, const RunSettings& settings, const Optimizer& 
   const double j0 = curve.front().get<double>();
   Json overrides = Json::object();
   if (settings.exploration) overrides["exploration"] = *settings.exploration;
+  if (settings.paper_update) overrides["mean_acceptance"] = "always";
   Json record = Json{
       {"format", kRunFormat},
       {"format_version", kRunFormatVersion},

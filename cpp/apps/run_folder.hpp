@@ -26,8 +26,10 @@ namespace pi2kcca::demo {
 struct RunSettings {
   std::uint64_t seed = 0;
   int iterations = 0;
-  /// --exploration, the one optimiser option the demo takes (the record's option_overrides).
+  /// --exploration and --paper-update, the optimiser options the demo takes (the record's
+  /// option_overrides: exploration, and mean_acceptance "always").
   std::optional<double> exploration;
+  bool paper_update = false;
   /// Where the run started (--warm-start, else the task's [learning] warm_start): the record's
   /// `start`, written for a warm start only (none for the demonstration, as in Python).
   WarmStart start = WarmStart::kDemonstration;

@@ -65,6 +65,9 @@ from pi2kcca._core import (
 # optional extra pi2kcca[simulation]; its functions say so when it is missing.
 from pi2kcca.simulation import SimulationReport, Simulator, simulate
 from pi2kcca.bags import load_demonstration_bag
+# The paper's Eq. (4) for every mean, the update's default before it became elitist
+# (docs/algorithms.md, "Converging and holding").
+from pi2kcca.optimizers import paper_update
 
 __all__ = [
     "floor_eigenvalues",
@@ -92,6 +95,7 @@ __all__ = [
     "rotation_from_rpy",
     "Kcca",
     "kcca_paper_reading",
+    "paper_update",
     "null_correlation_level",
     "NumericalError",
     "TimeGrid",

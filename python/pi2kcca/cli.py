@@ -291,19 +291,19 @@ def _add_optimizer_options(parser: argparse.ArgumentParser) -> list[str]:
         else:
             continue
         names.append(name)
-    group.add_argument(
-        "--paper-reading", action="store_true",
-        help="the KCCA outer loop as the paper writes it (the first release's defaults, bit "
-             "for bit): the options of pi2kcca.kcca_paper_reading(); options given by name "
-             "override them (docs/algorithms.md, 'The outer loop')")
+    group.add_argument("--paper-reading", action="store_true", help="the KCCA outer loop and "
+                       "Eq. (4) as the paper writes them (the first release, bit for bit): "
+                       "pi2kcca.kcca_paper_reading(); options given by name override them")
+    group.add_argument("--paper-update", dest="opt_mean_acceptance", action="store_const",
+                       const="always", help="Eq. (4) for every mean, as the paper writes it "
+                       "(the default before elitist acceptance): --mean-acceptance always")
     return names
 
 
 def _options_of(args: argparse.Namespace, names: list[str]) -> dict[str, Any]:
-    import pi2kcca
-
     given = {n: getattr(args, f"opt_{n}") for n in names if getattr(args, f"opt_{n}") is not None}
     if getattr(args, "paper_reading", False):
+        import pi2kcca
         return {**pi2kcca.kcca_paper_reading(), **given}
     return given
 

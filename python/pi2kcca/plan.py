@@ -34,6 +34,7 @@ from pi2kcca.optimizers import (  # noqa: F401  (re-exported: the names plans us
     optimizer_option_defaults,
     outer_loop_reading,
     rollouts_per_iteration,
+    update_reading,
 )
 from pi2kcca.paper import ALGORITHMS, PAPER_FIGURE_ITERATION
 from pi2kcca.starts import STARTS, resolve_start

@@ -23,7 +23,7 @@ from pi2kcca.export import export_policy
 from pi2kcca.files import to_jsonable, write_json_atomic, write_text_atomic
 from pi2kcca.output import remove_stale_products
 from pi2kcca.paper import ALGORITHM_LABELS, PAPER_NUMBERS
-from pi2kcca.plan import BASELINE_LABELS, outer_loop_reading
+from pi2kcca.plan import BASELINE_LABELS, outer_loop_reading, update_reading
 from pi2kcca.results import write_results
 from pi2kcca.runs import policy_trajectory
 from pi2kcca.task_files import TaskSource, task_of
@@ -34,6 +34,9 @@ _READINGS = {
     "paper": "the paper's literal reading (`--paper-reading`, the first release's defaults)",
     "custom": "options of its own (neither the gated default nor the paper's reading)",
 }
+_UPDATES = {"default": "the elitist default (`mean_acceptance` \"elitist_update\"; `--paper-"
+                       "update` runs Eq. (4) as the paper writes it; docs/algorithms.md)",
+            "paper": "Eq. (4) for every mean, as the paper writes it (`--paper-update`)"}
 
 MD_LABELS = {"pi2": "PI²", "pi2_cma": "PI²-CMA", "pi2_kcca": "PI²-KCCA",
              "pi2_cma_kcca": "PI²-CMA-KCCA"}
@@ -558,6 +561,7 @@ def report_markdown(results: dict[str, Any], command: str | None = None) -> str:
     plan = results["plan"]
     v = results["versions"]
     execution = results.get("execution", {})
+    update = update_reading(plan["option_overrides"])
     lines = ["# pi2kcca: the paper's evaluation, reproduced", "",
              f"Paper: {results['paper']['source']}.", ""]
     if command:
@@ -567,10 +571,10 @@ def report_markdown(results: dict[str, Any], command: str | None = None) -> str:
     lines += [f"pi2kcca {v['pi2kcca']}, numpy {v['numpy']}, matplotlib "
               f"{v.get('matplotlib', '?')}, Python {v['python']}, {v['platform']}. Base seed "
               f"{plan['seed']}; each run's seed is derived from it and the run's task, "
-              "algorithm and repeat (results.json has every seed). Optimiser options beyond "
-              "the defaults: "
-              f"{plan['option_overrides'] or 'none'}. KCCA outer loop: "
-              f"{_READINGS[outer_loop_reading(plan['option_overrides'])]}.", "",
+              "algorithm and repeat (results.json has every seed). Optimiser options beyond the "
+              f"defaults: {plan['option_overrides'] or 'none'}. KCCA outer loop: "
+              f"{_READINGS[outer_loop_reading(plan['option_overrides'])]}. The mean's update: "
+              f"{_UPDATES.get(update, f'`mean_acceptance` {update}')}.", "",
              "Definitions: the *final cost* of a run is the noise-free cost J of the mean "
              "weights after the last iteration (Eq. (17) for the paper's tasks, the task-space "
              "cost for their `-task` twins, docs/tasks.md); the *learning curve* is J after 0, "

@@ -350,6 +350,12 @@ def load_stored_run(spec: RunSpec, runs_dir: Path) -> RunRecord | None:
                    **options}
     stored = {**record.settings(), "pi2kcca_version": record.pi2kcca_version,
               "options": options}
+    # The options asked for by name need not be the same, only what they made: a run of a
+    # default that is an option now (--paper-update for a run of the previous default) is this
+    # run when the full options agree.
+    if stored.get("options") == expected["options"]:
+        stored.pop("option_overrides", None)
+        expected.pop("option_overrides", None)
     for key in [*expected, *(k for k in stored if k not in expected)]:
         value = expected.get(key)
         if stored.get(key) != value:

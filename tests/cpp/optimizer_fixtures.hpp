@@ -26,6 +26,9 @@ inline OptimizerConfig tiny_config(Algorithm a) {
   c.covariance_learning_rate = 1.0;
   c.covariance_floor = 1e-6;
   c.seed = 42;
+  // Eq. (4) as written (every update applied to the mean): what the hand computations of the
+  // tiny case follow; the elitist default has tests of its own (test_acceptance.cpp).
+  c.mean_acceptance = MeanAcceptance::kAlways;
   return c;
 }
 

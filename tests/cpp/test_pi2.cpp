@@ -14,6 +14,7 @@
 #include "optimizer_fixtures.hpp"
 
 using pi2kcca::Algorithm;
+using pi2kcca::MeanAcceptance;
 using pi2kcca::Optimizer;
 using pi2kcca::OptimizerConfig;
 using pi2kcca::RowMatrixXd;
@@ -248,6 +249,7 @@ TEST(Cma, LowRankFlooringMatchesTheFullEigendecomposition) {
     c.n_rollouts = 12;
     c.n_elites = elites;
     c.exploration = 2.0;
+    c.mean_acceptance = MeanAcceptance::kAlways;  // tell() without J of the mean
     Optimizer o(Eigen::MatrixXd::Zero(D, M), basis, c);
     o.ask();
     RowMatrixXd costs(c.n_rollouts, N);
@@ -349,6 +351,10 @@ TEST(Pi2, CmaShrinksExplorationWhereTheCostIsSensitive) {
     OptimizerConfig c;
     c.exploration = 100.0;
     c.seed = seed;
+    // The paper's PI^2-CMA (Eq. (4) for every mean). With the elitist default the mean stays
+    // at the best evaluated one and the first functions' variance shrinks less within 160
+    // iterations (85 against 45 of the last ones' for seed 0).
+    c.mean_acceptance = MeanAcceptance::kAlways;
     Optimizer o(p.dmp, p.cost, c);
     for (int i = 0; i < 160; ++i) o.step();
     const Eigen::MatrixXd& sigma = o.covariance(0);
@@ -723,6 +729,7 @@ TEST(StepSize, TotalCostToGoEqualsTellingTotals) {
   OptimizerConfig c;
   c.exploration = 300.0;
   c.seed = 9;
+  c.mean_acceptance = MeanAcceptance::kAlways;  // tell() of totals alone, without J of the mean
   OptimizerConfig total = c;
   total.cost_to_go = pi2kcca::CostToGo::kTotal;
   Optimizer inside(p.dmp, p.cost, total);

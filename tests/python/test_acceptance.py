@@ -23,9 +23,17 @@ def spec(task, algorithm, seed, iterations, options, start=None):
                    tuple(sorted(options.items())), (), start)
 
 
-def test_the_defaults_are_the_papers():
+def test_the_default_is_elitist_and_the_papers_update_is_named():
+    # Chosen by measurement (docs/algorithms.md, "Converging and holding"); the paper's Eq. (4)
+    # for every mean stays a named option, and the paper's literal reading includes it.
     config = pi2kcca.OptimizerConfig()
-    assert (config.mean_acceptance, config.step_size_max) == ("always", 1.0)
+    assert (config.mean_acceptance, config.step_size_max) == ("elitist_update", 1.0)
+    assert pi2kcca.paper_update() == {"mean_acceptance": "always"}
+    assert pi2kcca.kcca_paper_reading()["mean_acceptance"] == "always"
+    from pi2kcca.plan import update_reading
+    assert update_reading({}) == update_reading({"mean_acceptance": "elitist_update"}) == "default"
+    assert update_reading(pi2kcca.paper_update()) == "paper"
+    assert update_reading({"mean_acceptance": "elitist"}) == "elitist"
 
 
 @pytest.mark.parametrize(
@@ -51,6 +59,16 @@ def test_elitist_needs_the_noise_free_cost():
     with pytest.raises(ValueError, match="mean_acceptance 'elitist' needs the noise-free cost"):
         opt.tell(np.ones((3, 4)))
     assert len(opt.history["noise_free_cost"]) == 0
+    # The default says it is the default, and how to do without J.
+    opt = pi2kcca.Optimizer.external([[0.0, 0.0]], BASIS, n_rollouts=3)
+    opt.ask()
+    with pytest.raises(ValueError, match=r"'elitist_update' \(the default\) needs the noise-free "
+                       r"cost.*or use mean_acceptance 'always'"):
+        opt.tell(np.ones((3, 4)))
+    opt = pi2kcca.Optimizer.external([[0.0, 0.0]], BASIS, n_rollouts=3, **pi2kcca.paper_update())
+    opt.ask()
+    opt.tell(np.ones((3, 4)))
+    assert np.isnan(opt.history["noise_free_cost"][0])
 
 
 @pytest.mark.parametrize("acceptance", ["elitist", "elitist_update"])
@@ -75,15 +93,19 @@ def test_a_run_ends_at_its_best_mean(acceptance, algorithm):
     assert max(record.history["exploration_scale"]) <= 4.0
 
 
-def test_the_paper_acceptance_keeps_todays_run_loop():
-    # 'always' written out is the default, bit for bit, through the run loop (conclude()
-    # changes nothing).
-    a = run(spec("scara-two-via-task", "pi2_cma", 3, 6, {}))
+def test_the_paper_acceptance_keeps_the_previous_run_loop():
+    # 'always' through the run loop is the update without acceptance: conclude() changes
+    # nothing, the final mean is the last update's (not the best), no accepted cost is kept.
+    a = run(spec("scara-two-via-task", "pi2_cma", 3, 6, pi2kcca.paper_update()))
     b = run(spec("scara-two-via-task", "pi2_cma", 3, 6, {"mean_acceptance": "always",
                                                            "step_size_max": 1.0}))
     assert a.learning_curve == b.learning_curve and a.final_weights == b.final_weights
     assert a.success == b.success
     assert "accepted_cost" not in a.history
+    assert a.final_cost == a.learning_curve[-1]
+    default = run(spec("scara-two-via-task", "pi2_cma", 3, 6, {}))
+    assert default.options["mean_acceptance"] == "elitist_update"
+    assert "accepted_cost" in default.history
 
 
 def test_a_start_at_the_models_optimum_is_held():
@@ -92,7 +114,7 @@ def test_a_start_at_the_models_optimum_is_held():
     # acceptance keeps them to the end.
     task = "sawyer-one-via-task"
     seed = derive_seed(0, task, "pi2_cma", 0)
-    paper = run(spec(task, "pi2_cma", seed, 15, {}, start="model"))
+    paper = run(spec(task, "pi2_cma", seed, 15, pi2kcca.paper_update(), start="model"))
     held = run(spec(task, "pi2_cma", seed, 15, {"mean_acceptance": "elitist",
                                                 "step_size_control": "success_rule"},
                     start="model"))

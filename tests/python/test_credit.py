@@ -29,7 +29,7 @@ COSTS = np.array([[[1.0, 2.0, 0.5, 3.0], [0.1, 0.2, 0.1, 0.3]],
 def tiny(**options):
     defaults = {"algorithm": "pi2_cma", "n_rollouts": 3, "n_elites": 3, "exploration": 0.5,
                 "covariance_learning_rate": 1.0, "covariance_floor": 1e-6, "seed": 42,
-                "credit": "per_joint"}
+                "credit": "per_joint", "mean_acceptance": "always"}  # Eq. (4) as written
     defaults.update(options)
     return pi2kcca.Optimizer.external(W0, BASIS, **defaults)
 

@@ -209,6 +209,21 @@ def test_the_cpp_demo_and_the_python_api_give_the_same_bits(demo, tmp_path, task
         assert_same_run(cpp, execute_run(spec))
 
 
+@pytest.mark.parametrize("algorithm", ["pi2_cma", "pi2_cma_kcca"])
+def test_the_demos_paper_update_is_pythons(demo, tmp_path, algorithm):
+    # --paper-update (Eq. (4) for every mean) against the elitist default: both the record of
+    # `pi2kcca run --paper-update`'s options, and different runs.
+    paper, _ = demo_run(demo, tmp_path, "scara-two-via-task", algorithm, 5, 40, "--paper-update")
+    assert paper["option_overrides"] == {"mean_acceptance": "always"}
+    spec = RunSpec(resolve_task("scara-two-via-task"), algorithm, 0, 5, 40,
+                   (("mean_acceptance", "always"),), ())
+    assert_same_run(paper, execute_run(spec))
+    (tmp_path / "d").mkdir()
+    default, _ = demo_run(demo, tmp_path / "d", "scara-two-via-task", algorithm, 5, 40)
+    assert default["options"]["mean_acceptance"] == "elitist_update"
+    assert default["learning_curve"] != paper["learning_curve"]
+
+
 def test_the_demo_records_its_exploration_and_a_task_file_as_python_does(demo, tmp_path):
     # A task file with Windows line ends, named apart from the preset: task_sha256 is of the
     # text as Python reads it (universal newlines), not of the file's bytes.

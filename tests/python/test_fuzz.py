@@ -479,7 +479,9 @@ def test_optimizer_keywords_take_any_value(options, n_dofs):
     assert samples.shape[0] == optimizer.n_rollouts
     assert samples.shape[-2:] == (n_dofs, 4)
     assert np.isfinite(samples).all()
-    optimizer.tell(np.arange(optimizer.n_rollouts, dtype=float))
+    # J of the mean, which the elitist acceptance (the default), the success rule and the KCCA
+    # variants need (the paper's Eq. (4) takes it and ignores it).
+    optimizer.tell(np.arange(optimizer.n_rollouts, dtype=float), noise_free_cost=1.0)
     assert np.isfinite(optimizer.mean).all() and np.isfinite(optimizer.covariances).all()
 
 
@@ -560,9 +562,9 @@ def test_tell_without_ask_and_twice_is_refused():
     with pytest.raises(ValueError, match=r"ask\(\)"):
         optimizer.tell(np.zeros(6))
     optimizer.ask()
-    optimizer.tell(np.zeros(6))
+    optimizer.tell(np.zeros(6), noise_free_cost=0.0)
     with pytest.raises(ValueError, match=r"ask\(\)"):
-        optimizer.tell(np.zeros(6))
+        optimizer.tell(np.zeros(6), noise_free_cost=0.0)
 
 
 @FUZZ

@@ -148,7 +148,8 @@ def test_the_papers_reading_names_the_first_releases_defaults():
     assert paper == {"kcca_samples": "time_indexed", "kcca_deviations": False,
                      "kcca_gate": False, "kcca_shrink": False,
                      "kcca_predicted_fraction": 1.0, "kcca_joint1_cma": False,
-                     "kcca_whiten": False, "kcca_best": 0, "kcca_buffer_iterations": 5}
+                     "kcca_whiten": False, "kcca_best": 0, "kcca_buffer_iterations": 5,
+                     "mean_acceptance": "always"}  # and Eq. (4) for every mean
     config = pi2kcca.OptimizerConfig()
     assert {k: getattr(config, k) for k in paper} != paper  # today's defaults differ
     from pi2kcca.plan import outer_loop_reading

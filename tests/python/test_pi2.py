@@ -50,8 +50,9 @@ def numpy_update(basis, costs, eps, h=10.0, elites=None, R=None, mean=None):
 
 
 def tiny(algorithm="pi2_cma", **options):
+    # Eq. (4) as written (every update applied to the mean), as the numpy reference does.
     defaults = dict(n_rollouts=3, n_elites=3, exploration=0.5, covariance_learning_rate=1.0,
-                    covariance_floor=1e-6, seed=42)
+                    covariance_floor=1e-6, seed=42, mean_acceptance="always")
     defaults.update(options)
     return pi2kcca.Optimizer.external([[0.3, -0.7]], BASIS, algorithm=algorithm, **defaults)
 
@@ -245,7 +246,8 @@ def test_covariance_ceiling_bounds_the_eigenvalues():
 
 # J after 40 updates, the sum of the covariances and of the mean, seed 5, the presets'
 # exploration: computed by the library before step-size control existed (float.hex). The
-# default (step_size_control="none") must reproduce them bit for bit.
+# paper's update (pi2kcca.paper_update(): Eq. (4) for every mean, the default until elitist
+# acceptance) with step_size_control "none" (the default) must reproduce them bit for bit.
 PINNED = {
     ("scara-two-via", "pi2"): ("0x1.cce35a48013d5p+29", "0x1.1940000000000p+13",
                                "-0x1.9bd32f4231a72p+12"),
@@ -290,12 +292,14 @@ def test_without_step_size_control_the_results_are_todays_bit_for_bit(preset, al
     def run(options):
         return _pinned_measures(preset, algorithm, options)
 
-    got = run({"step_size_control": "none", "cost_to_go": "per_step"} if explicit else {})
+    paper = pi2kcca.paper_update()
+    got = run({**paper, "step_size_control": "none", "cost_to_go": "per_step"} if explicit
+              else paper)
     if _sanitized():
         # The pins hold for the Release build (the first stage of .ci/run checks them); here,
         # the paper's readings named explicitly give the default's bits in this build.
-        assert got == run({} if explicit else {"step_size_control": "none",
-                                               "cost_to_go": "per_step"})
+        assert got == run(paper if explicit else {**paper, "step_size_control": "none",
+                                                  "cost_to_go": "per_step"})
     else:
         assert got == PINNED[(preset, algorithm)]
 

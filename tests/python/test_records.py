@@ -127,8 +127,8 @@ def test_a_folder_of_the_previous_release_resumes_and_reports(tmp_path, capsys):
     shutil.copytree(DATA / "v1-reproduce", folder)
     stored = {p.name: p.read_text() for p in (folder / "runs").rglob("*.json")}
     assert cli.main(["reproduce", "--tasks", "scara-one-via", "--algorithms", "pi2", "--repeats",
-                     "2", "--iterations", "3", "--workers", "1", "--resume", "-o",
-                     str(folder)]) == 0
+                     "2", "--iterations", "3", "--workers", "1", "--resume", "--paper-update",
+                     "-o", str(folder)]) == 0
     assert "2 already done" in capsys.readouterr().err
     assert {p.name: p.read_text() for p in (folder / "runs").rglob("*.json")} == stored
     results = json.loads((folder / "results.json").read_text())

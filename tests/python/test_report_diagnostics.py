@@ -132,6 +132,15 @@ def test_reproduce_draws_the_outer_loop_figure_and_its_table(gated, png_size):
     assert cells[5] == str(s["predicted"])
 
 
+def test_the_report_says_which_update_its_runs_used(gated, paper):
+    # The gated default runs the elitist default update; the paper's reading Eq. (4).
+    assert ("The mean's update: the elitist default (`mean_acceptance` \"elitist_update\""
+            in gated[2])
+    assert "The mean's update: Eq. (4) for every mean, as the paper writes it" in paper[2]
+    assert all(r["options"]["mean_acceptance"] == "always" for r in paper[1]["runs"])
+    assert all(r["options"]["mean_acceptance"] == "elitist_update" for r in gated[1]["runs"])
+
+
 def test_the_papers_reading_reports_no_gate(paper, png_size):
     output, results, text = paper
     assert results["plan"]["option_overrides"] == pi2kcca.kcca_paper_reading()

@@ -389,9 +389,11 @@ void Optimizer::check_tell(double noise_free_cost) const {
           "step_size_control 'success_rule' needs the noise-free cost J of the current mean in "
           "every tell(); pass noise_free_cost");
   require(config_.mean_acceptance == MeanAcceptance::kAlways || std::isfinite(noise_free_cost),
-          "mean_acceptance '", mean_acceptance_name(config_.mean_acceptance),
-          "' needs the noise-free cost J of the current mean in every tell(); pass "
-          "noise_free_cost");
+          "mean_acceptance '", mean_acceptance_name(config_.mean_acceptance), "'",
+          config_.mean_acceptance == MeanAcceptance::kElitistUpdate ? " (the default)" : "",
+          " needs the noise-free cost J of the current mean in every tell(); pass "
+          "noise_free_cost (the cost of a roll-out of the mean without noise), or use "
+          "mean_acceptance 'always' (the paper's Eq. (4), which needs none)");
   require(!outer_ || std::isfinite(noise_free_cost),
           "the KCCA variants need the noise-free cost J of the current mean in every tell(); "
           "pass noise_free_cost");

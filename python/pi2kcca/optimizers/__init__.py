@@ -24,7 +24,9 @@ from pi2kcca.optimizers._pi2 import (
     option_help,
     optimizer_option_defaults,
     outer_loop_reading,
+    paper_update,
     rollouts_per_iteration,
+    update_reading,
 )
 from pi2kcca.optimizers._pycma import (
     BASELINE_OPTIONS,
@@ -59,6 +61,8 @@ __all__ = [
     "optimizer_names",
     "optimizer_option_defaults",
     "outer_loop_reading",
+    "paper_update",
     "register",
     "rollouts_per_iteration",
+    "update_reading",
 ]

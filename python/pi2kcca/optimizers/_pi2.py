@@ -47,11 +47,30 @@ def config_to_dict(config: pi2kcca.OptimizerConfig) -> dict[str, Any]:
     return out
 
 
+def paper_update() -> dict[str, Any]:
+    """The option of the paper's update, Eq. (4) applied to every mean (``mean_acceptance
+    "always"``): the default before it became elitist, bit for bit (docs/algorithms.md,
+    "Converging and holding"); ``pi2kcca run --paper-update``. With the KCCA outer loop's paper
+    reading it is in ``pi2kcca.kcca_paper_reading()``."""
+    return {"mean_acceptance": "always"}
+
+
+def update_reading(options: dict[str, Any]) -> str:
+    """Which reading of the mean's update options give: "paper" (``paper_update()``: Eq. (4)
+    for every mean), "default" (``"elitist_update"``, given or not) or the other
+    ``mean_acceptance`` given ("elitist")."""
+    acceptance = options.get("mean_acceptance", "elitist_update")
+    if acceptance == "elitist_update":
+        return "default"
+    return "paper" if acceptance == "always" else str(acceptance)
+
+
 def outer_loop_reading(options: dict[str, Any]) -> str:
     """Which reading of the KCCA outer loop options give: "paper" (every option of
     pi2kcca.kcca_paper_reading() at its paper value: the first release, bit for bit), "gated"
-    (none of them given: today's default) or "custom" (docs/algorithms.md, "The outer loop")."""
-    paper = pi2kcca.kcca_paper_reading()
+    (none of them given: today's default) or "custom" (docs/algorithms.md, "The outer loop").
+    The update's option in that reading (mean_acceptance) is ``update_reading``'s."""
+    paper = {k: v for k, v in pi2kcca.kcca_paper_reading().items() if k.startswith("kcca_")}
     if all(options.get(k) == v for k, v in paper.items()):
         return "paper"
     if not any(k in options for k in paper):

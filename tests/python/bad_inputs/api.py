@@ -475,7 +475,10 @@ def optimizer_api_cases(corpus: Corpus) -> None:
                    + (f", {extra})" if extra else ")"), words)
 
     def external(**options):
-        return pi2kcca.Optimizer.external(np.zeros((2, 10)), FX.basis, n_rollouts=4, **options)
+        # The paper's update, whose tell() needs no J of the mean (the elitist default's
+        # refusal without it is tests/python/test_acceptance.py's).
+        return pi2kcca.Optimizer.external(np.zeros((2, 10)), FX.basis, n_rollouts=4,
+                                          **{**pi2kcca.paper_update(), **options})
 
     def asked(**options):
         optimizer = external(**options)

@@ -38,6 +38,10 @@ enum class StepSizeControl {
 /// Which mean an update starts from (docs/algorithms.md, "Converging and holding (issue 26)").
 /// tell() knows J of the mean the roll-outs were drawn around (noise_free_cost); the elitist
 /// readings keep the best such mean and its J, and never let a worse one stand.
+/// The default is kElitistUpdate, chosen by measurement (docs/algorithms.md, "Converging and
+/// holding": lower final costs at 80 and 1,000 iterations than kAlways and kElitist, and it
+/// holds what it reached); kAlways is the paper's reading (pi2kcca.paper_update() in Python,
+/// `--paper-update` on the command line), bit for bit the update of earlier commits.
 enum class MeanAcceptance {
   kAlways,  ///< every update is applied to the mean sampled around: Eq. (4) as written
   /// A mean worse than the best evaluated one is discarded: the next roll-outs are drawn
@@ -134,10 +138,11 @@ struct OptimizerConfig {
   /// covariance alone; above 1 the success rule may grow the exploration and the mean's step
   /// while J of the mean keeps improving (docs/algorithms.md, "Converging and holding").
   double step_size_max = 1.0;
-  /// Whether a mean worse than the best evaluated one stands (kAlways, the paper's) or the
-  /// best comes back (kElitist, kElitistUpdate). The elitist readings need noise_free_cost in
-  /// every tell(); the success rule then counts as a success a mean better than the best.
-  MeanAcceptance mean_acceptance = MeanAcceptance::kAlways;
+  /// Whether a mean worse than the best evaluated one stands (kAlways, the paper's Eq. (4)) or
+  /// the best comes back (kElitist, kElitistUpdate: the default, see MeanAcceptance). The
+  /// elitist readings need noise_free_cost in every tell() (step() has it); the success rule
+  /// then counts as a success a mean better than the best.
+  MeanAcceptance mean_acceptance = MeanAcceptance::kElitistUpdate;
   /// step(): Eq. (3)'s cost-to-go per step (default) or the total cost at every step (as
   /// tell() of K totals does). The per-step reading converges above the minimum of J.
   CostToGo cost_to_go = CostToGo::kPerStep;
