@@ -48,7 +48,9 @@ def one_run(job: tuple[str, str, dict, int, int]) -> tuple[float, list[float]]:
     preset, algorithm, options, repeat, iterations = job
     source = resolve_task(preset)
     seed = derive_seed(0, source.name, algorithm, repeat)
-    optimizer = core_optimizer(task_of(source), algorithm, seed, dict(options))
+    # The paper's update (Eq. (4) for every mean), as docs/algorithms.md's table was measured.
+    optimizer = core_optimizer(task_of(source), algorithm, seed,
+                               {"mean_acceptance": "always", **options})
     optimizer.run(iterations)
     final = float(optimizer.evaluate_mean())
     return final, [float(c) for c in optimizer.history["noise_free_cost"]] + [final]
@@ -64,7 +66,8 @@ def step_time(preset: str, algorithm: str, options: dict,
     """Seconds per C++ step for each credit, (fastest, median) of `rounds` rounds of 20 steps
     after 5 warm-up steps, the credits interleaved so that a loaded machine slows both alike."""
     task = task_of(resolve_task(preset))
-    optimizers = {c: core_optimizer(task, algorithm, 1, {**options, "credit": c})
+    optimizers = {c: core_optimizer(task, algorithm, 1, {"mean_acceptance": "always",
+                                                          **options, "credit": c})
                   for c in CREDITS}
     for o in optimizers.values():
         o.run(5)

@@ -61,6 +61,9 @@ VARIANTS = {
 
 
 def spec_of(preset: str, algorithm: str, options: dict, repeat: int, iterations: int) -> RunSpec:
+    # Every variant with the paper's update (Eq. (4) for every mean), as docs/algorithms.md's
+    # "Long runs" table was measured; benchmarks/bench_defaults.py measures the elitist default.
+    options = {"mean_acceptance": "always", **options}
     source = resolve_task(preset)
     return RunSpec(task=source, algorithm=algorithm, repeat=repeat,
                    seed=derive_seed(0, source.name, algorithm, repeat), iterations=iterations,
@@ -77,7 +80,8 @@ def step_times(preset: str, labels: list[str], iterations: int,
     for _ in range(rounds):
         for label in labels:
             algorithm, options = VARIANTS[label]
-            optimizer = core_optimizer(task, algorithm, 1, dict(options))
+            optimizer = core_optimizer(task, algorithm, 1, {"mean_acceptance": "always",
+                                                            **options})
             start = time.perf_counter()
             optimizer.run(iterations)
             best[label] = min(best[label], (time.perf_counter() - start) / iterations)
