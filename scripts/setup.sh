@@ -1,19 +1,24 @@
 #!/usr/bin/env bash
 # Sets up a fresh Debian/Ubuntu machine for pi2kcca: the system packages (compiler, CMake,
 # Ninja, Eigen, orocos KDL, urdfdom, nlohmann-json, toml++, GoogleTest, Python venv), then a
-# virtual environment .venv/ with the pi2kcca package built from this checkout and its Python
-# dependencies (numpy, pytest, and Ray for the Ray executor's tests; pybind11 and
-# scikit-build-core only inside pip's build).
+# virtual environment .venv/ with the pi2kcca package built from this checkout and the Python
+# dependencies of `pi2kcca reproduce` and the rest of the package (numpy, matplotlib, Pillow,
+# tqdm; pybind11 and scikit-build-core only inside pip's build).
 #
-# With --with-tests (scripts/test.sh) the same build compiles the gtest suite too, in
-# build/<wheel tag>/, so that the Release core is compiled once for everything.
+# With --with-tests (scripts/test.sh, CI) it installs the test and Ray extras too (pytest,
+# hypothesis, mypy, pycma, MuJoCo, rosbags, imageio-ffmpeg, pybullet, Ray: the libraries the
+# tests run against; about 40 s more of pip on 2 cores, which scripts/run.sh does not need),
+# and the same build compiles the gtest suite, in build/<wheel tag>/, so that the Release core
+# is compiled once for everything.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 config=()
+target="."
 case "${1:-}" in
   "") ;;
-  --with-tests) config=(--config-settings=cmake.define.PI2KCCA_WHEEL_TESTS=ON) ;;
+  --with-tests) config=(--config-settings=cmake.define.PI2KCCA_WHEEL_TESTS=ON)
+                target=".[test,ray]" ;;
   *) echo "setup: unknown argument '$1'; expected none or --with-tests" >&2; exit 2 ;;
 esac
 
@@ -47,7 +52,7 @@ echo "setup: building the C++ core, the Python module and pi2kcca_demo, and inst
 echo "setup: with the Python dependencies into .venv (3-6 minutes on 2 cores from scratch)"
 log=$(mktemp -t pi2kcca-setup.XXXXXX)
 set +e
-.venv/bin/python -m pip install -v "${config[@]}" ".[test,ray]" 2>&1 | tee "$log" |
+.venv/bin/python -m pip install -v "${config[@]}" "$target" 2>&1 | tee "$log" |
   grep --line-buffered -E '^ *\[[0-9]+/[0-9]+\] ' | sed -u 's/^ */setup:   /'
 status=${PIPESTATUS[0]}
 set -e
