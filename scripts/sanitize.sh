@@ -50,9 +50,22 @@ check_reports() {
 # source tree's python/pi2kcca with the sanitized module beside it, staged in build/asan/python
 # and put on .venv-asan's path by a .pth file.
 [ -x .venv-asan/bin/python ] || "$PYTHON" -m venv .venv-asan
+site=$(.venv-asan/bin/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))')
+rm -f "$site/zz_pi2kcca_venv_packages.pth"  # (written below; pip must not see .venv's pi2kcca)
 .venv-asan/bin/python -m pip install -q --upgrade pip
 # (A pi2kcca installed there by an earlier version of this script would shadow the staged one.)
 .venv-asan/bin/python -m pip uninstall -q -y pi2kcca 2>/dev/null || true
+# After scripts/test.sh (as in .ci/run) .venv has the same dependencies, installed by
+# `setup.sh --with-tests` for the same interpreter: .venv-asan reads them from there (a .pth
+# line, after the staged package's, whose .pth sorts first) rather than installing them again,
+# and the pip install below then finds them satisfied and adds only what .venv lacks (pybind11,
+# which only pip's build environment had). The Release pi2kcca in .venv is never imported: the
+# staged package comes first on the path (checked below).
+if [ -x .venv/bin/python ] && [ "$(.venv/bin/python -c 'import sys; print(sys.version)')" = \
+     "$(.venv-asan/bin/python -c 'import sys; print(sys.version)')" ]; then
+  venv_site=$(.venv/bin/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))')
+  echo "$venv_site" > "$site/zz_pi2kcca_venv_packages.pth"
+fi
 .venv-asan/bin/python -c 'import tomllib' 2>/dev/null || .venv-asan/bin/python -m pip install -q tomli
 requirements="$PWD/build/asan-requirements.txt"  # (build/ exists: $reports is in it)
 .venv-asan/bin/python - "$requirements" <<'PY'
@@ -96,8 +109,12 @@ mkdir -p "$staged"
 cp -r python/pi2kcca "$staged/"
 rm -f "$staged"/pi2kcca/_core*.so  # a developer's own build, if any
 cp build/asan/bindings/_core*.so "$staged/pi2kcca/"
-site=$(.venv-asan/bin/python -c 'import sysconfig; print(sysconfig.get_path("purelib"))')
 echo "$staged" > "$site/pi2kcca_sanitized.pth"
+where=$(.venv-asan/bin/python -c 'import importlib.util as u; print(u.find_spec("pi2kcca").origin)')
+if [ "$where" != "$staged/pi2kcca/__init__.py" ]; then
+  echo "sanitize: .venv-asan imports pi2kcca from $where, not the staged $staged" >&2
+  exit 1
+fi
 
 # GCC's UBSan runtime, loaded beside ASan's, hands its log_path to ASan's runtime (they export
 # the same function) and keeps printing to stderr, which a test capturing a child's output hides.
