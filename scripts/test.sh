@@ -12,7 +12,9 @@ if [ -z "$tree" ]; then
   echo "test: no build/<wheel tag>/ with the gtest suite after setup.sh --with-tests" >&2
   exit 1
 fi
-ctest --test-dir "$tree" --output-on-failure
+# Two tests at a time (JOBS), as scripts/sanitize.sh runs the same suite: none of them measures
+# time, and CTest's part of CI (about 85 s one at a time on 2 cores) then keeps both cores busy.
+ctest --test-dir "$tree" -j "${JOBS:-2}" --output-on-failure
 # The demo binary of that build, installed with the package, for the test that compares it with
 # the Python entry points (tests/python/test_determinism.py).
 export PI2KCCA_DEMO="$PWD/.venv/bin/pi2kcca_demo"
