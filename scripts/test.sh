@@ -13,7 +13,8 @@ if [ -z "$tree" ]; then
   exit 1
 fi
 # Two tests at a time (JOBS), as scripts/sanitize.sh runs the same suite: none of them measures
-# time, and CTest's part of CI (about 85 s one at a time on 2 cores) then keeps both cores busy.
+# time, and CTest's part of CI (221 processes, 27 s of test time one at a time on the last CI
+# run) then keeps both cores busy.
 ctest --test-dir "$tree" -j "${JOBS:-2}" --output-on-failure
 # The demo binary of that build, installed with the package, for the test that compares it with
 # the Python entry points (tests/python/test_determinism.py).
