@@ -7,7 +7,8 @@
 #
 # With --with-tests (scripts/test.sh, CI) it installs the test and Ray extras too (pytest,
 # hypothesis, mypy, pycma, MuJoCo, rosbags, imageio-ffmpeg, pybullet, Ray: the libraries the
-# tests run against; about 40 s more of pip on 2 cores, which scripts/run.sh does not need),
+# tests run against: 66 s more of pip, measured on the shared 2 cores, and about 1 GB more of
+# .venv, which scripts/run.sh does not need),
 # and the same build compiles the gtest suite, in build/<wheel tag>/, so that the Release core
 # is compiled once for everything.
 set -euo pipefail
