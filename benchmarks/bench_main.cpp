@@ -169,6 +169,49 @@ void bench_kcca_overhead(double target_ratio) {
   }
 }
 
+// Issue 28, item 2: a PI^2-CMA step against a PI^2 step on scara-two-via with its DMP fitted
+// with M basis functions (K = 10, D = 3, N = 501, exploration 300), steps 21 to 240 of a run.
+// At M = 100 PI^2-CMA's ceiling binds in most iterations after the first twenty. Batches
+// interleave the two, so that a noisy machine slows both alike; the median ratio is shown.
+void bench_wide_basis(double target_ratio) {
+  const pi2kcca::Task scara = pi2kcca::load_task("scara-two-via");
+  for (int m : {10, 100}) {
+    pi2kcca::DmpConfig dmp_config;
+    dmp_config.n_basis = m;
+    const pi2kcca::Dmp wide = pi2kcca::fit_dmp(
+        pi2kcca::minimum_jerk(scara.start_q(), scara.end_q(), scara.grid()), dmp_config);
+    pi2kcca::Optimizer pi2(wide, scara.cost(), step_config(pi2kcca::Algorithm::kPi2));
+    pi2kcca::Optimizer cma(wide, scara.cost(), step_config(pi2kcca::Algorithm::kPi2Cma));
+    for (int i = 0; i < 20; ++i) pi2.step(), cma.step();
+    std::vector<double> pi2_us, cma_us, ratios;
+    for (int r = 0; r < 11; ++r) {
+      for (auto* o : {&pi2, &cma}) {
+        const auto start = std::chrono::steady_clock::now();
+        for (int i = 0; i < 20; ++i) o->step();
+        (o == &pi2 ? pi2_us : cma_us)
+            .push_back(std::chrono::duration<double, std::micro>(
+                           std::chrono::steady_clock::now() - start).count() / 20);
+      }
+      ratios.push_back(cma_us.back() / pi2_us.back());
+    }
+    const auto figure = [](std::vector<double> v) {
+      std::sort(v.begin(), v.end());
+      const int n = static_cast<int>(v.size());
+      return Figure{v[n / 2], v[n / 4], v[(3 * n) / 4]};
+    };
+    report("Optimizer::step pi2 scara-two-via M=" + std::to_string(m), figure(pi2_us));
+    report("Optimizer::step pi2_cma scara-two-via M=" + std::to_string(m), figure(cma_us));
+    const Figure ratio = figure(ratios);
+    std::printf("%-52s %10.2fx  (IQR %.2f .. %.2f)", ("  pi2_cma / pi2 step, M=" +
+                                                      std::to_string(m)).c_str(),
+                ratio.median_us, ratio.q1_us, ratio.q3_us);
+    if (m == 100)
+      std::printf("  target <= %.1fx: %s", target_ratio,
+                  ratio.median_us <= target_ratio ? "met" : "MISSED");
+    std::printf("\n");
+  }
+}
+
 // The task-space cost against Eq. (17) on the Sawyer presets: the same K = 10, D = 6, M = 10,
 // N = 301, algorithm and exploration. PI^2 keeps its covariance, so that a step's work does not
 // depend on where the run has got to (PI^2-CMA's eigenvalue bounds do), and the two are measured
@@ -243,6 +286,7 @@ int main() {
   bench_paper_runs(pi2kcca::Algorithm::kPi2Cma, 100.0);
   bench_step(pi2kcca::Algorithm::kPi2Kcca, 0.0);
   bench_step(pi2kcca::Algorithm::kPi2CmaKcca, 0.0);
+  bench_wide_basis(2.0);
   bench_task_space_overhead(1.3);
   bench_kcca_overhead(1.3);
   for (int n : {25, 50, 100, 500}) bench_kcca_fit(n);

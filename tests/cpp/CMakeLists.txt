@@ -6,6 +6,7 @@ add_executable(pi2kcca_tests
   test_task_space_cost.cpp
   test_dmp.cpp
   test_pi2.cpp
+  test_cma.cpp
   test_acceptance.cpp
   test_robots.cpp
   test_tasks.cpp

@@ -2,6 +2,7 @@
 
 #include "pi2kcca/common/checks.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -26,7 +27,7 @@ CovarianceUpdate::CovarianceUpdate(int n_basis, int n_steps, int n_elites)
       gram_(low_rank_size(n_basis, n_elites), low_rank_size(n_basis, n_elites)),
       projected_(n_basis, low_rank_size(n_basis, n_elites)),
       small_eigen_(low_rank_size(n_basis, n_elites)),
-      coefficients_(low_rank_size(n_basis, n_elites)) {}
+      coefficients_(low_rank_size(n_basis, n_elites)), direction_(n_basis) {}
 
 // Sigma_new = sum_e a_e eps_e eps_e^T = B B^T with B = [sqrt(a_e) eps_e] (M x K_e) has rank at
 // most K_e < M, so the floor always binds, and limit_eigenvalues would decompose the whole
@@ -47,12 +48,33 @@ void CovarianceUpdate::floored_low_rank(const Pi2Update& update,
   const Eigen::VectorXd& s = small_eigen_.eigenvalues();
   for (int j = 0; j < elites; ++j) coefficients_[j] = s[j] > floor ? (s[j] - floor) / s[j] : 0.0;
   projected_.noalias() = factor_ * small_eigen_.eigenvectors();
+  assemble_low_rank(floor, covariance);
+  last_low_rank_ = true;
+  last_floor_ = floor;
+}
+
+void CovarianceUpdate::assemble_low_rank(double floor, Eigen::MatrixXd& covariance) {
   factor_.noalias() = projected_ * coefficients_.asDiagonal();
   covariance.noalias() = factor_ * projected_.transpose();
   covariance.diagonal().array() += floor;
   for (Eigen::Index c = 0; c < covariance.cols(); ++c)  // exact symmetry, without a temporary
     for (Eigen::Index r = c + 1; r < covariance.rows(); ++r)
       covariance(r, c) = covariance(c, r) = 0.5 * (covariance(r, c) + covariance(c, r));
+}
+
+// The eigenvalue s_j of B^T B on the unit vector B v_j / sqrt(s_j) becomes
+// min(max(s_j, floor), cap): its coefficient in floor I + sum_j a_j (B v_j) (B v_j)^T is
+// (min(s_j, cap) - floor) / s_j. An s_j at or below the cap keeps floored_low_rank's
+// coefficient, the same double, so that nothing changes where the cap does not bind.
+bool CovarianceUpdate::cap_last(double cap, Eigen::MatrixXd& covariance) {
+  if (!last_low_rank_) return false;
+  require(cap >= last_floor_, "the cap (", cap, ") must be >= the floor (", last_floor_, ")");
+  const Eigen::VectorXd& s = small_eigen_.eigenvalues();
+  const double floor = last_floor_;
+  for (Eigen::Index j = 0; j < s.size(); ++j)
+    coefficients_[j] = s[j] > floor ? (std::min(s[j], cap) - floor) / s[j] : 0.0;
+  assemble_low_rank(floor, covariance);
+  return true;
 }
 
 void CovarianceUpdate::compute(const Pi2Update& update,
@@ -62,6 +84,7 @@ void CovarianceUpdate::compute(const Pi2Update& update,
   const int steps = update.n_steps(), D = update.n_dofs(), elites = update.n_elites();
   const RowMatrixXd& P = update.probabilities();
   const Eigen::VectorXd& w = update.time_weights();  // (N - i) / sum_l (N - l), Eq. (7)
+  last_low_rank_ = false;
   covariance.setZero();
   auto column = [&](int e, int i) {
     return time_varying ? (update.elites()[e] * steps + i) * D + d : update.elites()[e] * D + d;
@@ -117,19 +140,15 @@ void CovarianceUpdate::limit_eigenvalues(Eigen::MatrixXd& sigma, double floor, d
   // Sigma = V diag(min(max(l, floor), ceiling)) V^T that changes it otherwise. Before the
   // ceiling's factorisation, Gershgorin's bound l_max <= max_r sum_c |Sigma_rc| often settles
   // it in O(M^2).
-  bool within = true;
-  if (known != kFloorHolds) {
-    shifted_ = sigma;
-    shifted_.diagonal().array() -= floor;
-    bounds_check_.compute(shifted_);
-    within = bounds_check_.info() == Eigen::Success;
-  }
-  if (within) {
-    if (!std::isfinite(ceiling) || sigma.cwiseAbs().colwise().sum().maxCoeff() < ceiling) return;
-    shifted_ = -sigma;
-    shifted_.diagonal().array() += ceiling;
-    bounds_check_.compute(shifted_);
-    if (bounds_check_.info() == Eigen::Success) return;
+  if (known != kCeilingBinds) {
+    bool within = true;
+    if (known != kFloorHolds) {
+      shifted_ = sigma;
+      shifted_.diagonal().array() -= floor;
+      bounds_check_.compute(shifted_);
+      within = bounds_check_.info() == Eigen::Success;
+    }
+    if (within && (!std::isfinite(ceiling) || !exceeds(sigma, ceiling))) return;
   }
   eigen_.compute(sigma);
   eigenvalues_ = eigen_.eigenvalues().cwiseMax(floor).cwiseMin(ceiling);
@@ -138,6 +157,33 @@ void CovarianceUpdate::limit_eigenvalues(Eigen::MatrixXd& sigma, double floor, d
   for (Eigen::Index c = 0; c < sigma.cols(); ++c)  // exact symmetry, without a temporary
     for (Eigen::Index r = c + 1; r < sigma.rows(); ++r)
       sigma(r, c) = sigma(c, r) = 0.5 * (sigma(r, c) + sigma(c, r));
+}
+
+bool CovarianceUpdate::exceeds(const Eigen::MatrixXd& sigma, double ceiling) {
+  if (sigma.cwiseAbs().colwise().sum().maxCoeff() < ceiling) return false;
+  shifted_ = -sigma;
+  shifted_.diagonal().array() += ceiling;
+  bounds_check_.compute(shifted_);
+  return bounds_check_.info() != Eigen::Success;
+}
+
+bool CovarianceUpdate::blend_exceeds(const Eigen::MatrixXd& blend, double ceiling, double scale,
+                                     bool sigma_within) {
+  if (last_low_rank_) {
+    // Sigma_new's eigenvalues are max(s_j, floor) (floored_low_rank), on B v_j for s_j; Eigen
+    // sorts s ascending.
+    const Eigen::Index top = small_eigen_.eigenvalues().size() - 1;
+    const double largest = std::max(small_eigen_.eigenvalues()[top], last_floor_) / scale;
+    constexpr double kMargin = 1e-7;
+    if (sigma_within && largest < (1.0 - kMargin) * ceiling) return false;
+    const auto v = projected_.col(top);
+    const double length = v.squaredNorm();
+    if (length > 0.0) {
+      direction_.noalias() = blend * v;
+      if (v.dot(direction_) > (1.0 + kMargin) * ceiling * length) return true;
+    }
+  }
+  return exceeds(blend, ceiling);
 }
 
 Eigen::MatrixXd floor_eigenvalues(const Eigen::MatrixXd& symmetric, double floor) {

@@ -221,7 +221,11 @@ void Optimizer::initialise(const Eigen::MatrixXd& initial_weights) {
     require(factors_.back().info() == Eigen::Success &&
                 Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(c).eigenvalues().minCoeff() > 0,
             name, " must be positive definite");
+    within_ceiling_.push_back(
+        !std::isfinite(config_.covariance_ceiling) ||
+        !covariance_update_.exceeds(c, config_.covariance_ceiling * config_.exploration));
   }
+  blended_ = Eigen::MatrixXd::Zero(M, M);
   if (is_kcca(config_.algorithm)) {
     require(!time_varying_, "the KCCA variants explore with noise constant over a roll-out; "
                             "time_varying_noise is not supported with them");
@@ -495,11 +499,26 @@ void Optimizer::finish_tell(double noise_free_cost) {
                                    config_.covariance_samples, new_covariance_);
       if (scale_ != 1.0) new_covariance_ *= 1.0 / scale_;
       const double c = config_.covariance_learning_rate;
-      covariances_[d] = (1.0 - c) * covariances_[d] + c * new_covariance_;
+      blended_ = (1.0 - c) * covariances_[d] + c * new_covariance_;
       // Both terms have eigenvalues >= floor, so their convex combination has too: only the
-      // ceiling can bind here.
-      covariance_update_.limit_eigenvalues(covariances_[d], floor, ceiling,
-                                           CovarianceUpdate::kFloorHolds);
+      // ceiling can bind here. Where it binds and Eq. (7)'s covariance came from its low-rank
+      // factor (K_e < M), that covariance is capped at the ceiling instead, exactly and in
+      // O(M^2 K_e), and blended again: a convex combination of two matrices whose eigenvalues
+      // are at most the ceiling has none above it either, so no M x M eigendecomposition is
+      // needed (docs/algorithms.md, "Many basis functions"). Elsewhere, or before the
+      // covariance is known to be within the ceiling, the blend's eigenvalues are clamped.
+      if (std::isfinite(ceiling) &&
+          covariance_update_.blend_exceeds(blended_, ceiling, scale_, within_ceiling_[d])) {
+        if (within_ceiling_[d] && covariance_update_.cap_last(ceiling * scale_, new_covariance_)) {
+          if (scale_ != 1.0) new_covariance_ *= 1.0 / scale_;
+          blended_ = (1.0 - c) * covariances_[d] + c * new_covariance_;
+        } else {
+          covariance_update_.limit_eigenvalues(blended_, floor, ceiling,
+                                               CovarianceUpdate::kCeilingBinds);
+        }
+      }
+      within_ceiling_[d] = std::isfinite(ceiling);
+      covariances_[d].swap(blended_);
       factors_[d].compute(covariances_[d]);
     }
   }

@@ -35,11 +35,37 @@ class CovarianceUpdate {
                bool time_varying, int d, double min_eigenvalue, CovarianceSamples samples,
                Eigen::MatrixXd& covariance);
 
+  /// Sigma_d of the last compute() with its eigenvalues also lowered to at most `cap`
+  /// (>= that compute()'s floor): V min(max(L, floor), cap) V^T of Eqs. (6)-(7), exactly (to
+  /// rounding) and in O(M^2 K_e), from the low-rank factor that compute() kept. Returns false,
+  /// leaving `covariance` alone, if the last compute() did not take the low-rank path
+  /// (K_e < M, noise constant over a roll-out, CovarianceSamples::kExploration). With `cap` at
+  /// or above the matrix's largest eigenvalue the result is compute()'s bit for bit.
+  /// Allocates nothing.
+  bool cap_last(double cap, Eigen::MatrixXd& covariance);
+
+  /// Whether the symmetric `sigma` has an eigenvalue above `ceiling` (finite), as
+  /// limit_eigenvalues() decides it: false when Gershgorin's bound or a Cholesky factorisation
+  /// of ceiling I - Sigma shows that none does. Allocates nothing.
+  bool exceeds(const Eigen::MatrixXd& sigma, double ceiling);
+
+  /// Whether blend = (1 - c) Sigma + c Sigma_new / scale (0 < c <= 1), with Sigma_new the last
+  /// compute()'s on the low-rank path (found with floor `scale` floor), has an eigenvalue above
+  /// `ceiling` (finite): exceeds(blend, ceiling)'s answer, in O(M^2) where the low-rank factor
+  /// settles it with a margin of 1e-7 ceiling, far above rounding. With `sigma_within` (Sigma's
+  /// eigenvalues at most the ceiling) and Sigma_new / scale's largest eigenvalue below the
+  /// ceiling the blend's are too (convexity); a Rayleigh quotient of the blend above the
+  /// ceiling, along Sigma_new's leading eigenvector, shows that it has one. Otherwise, or off
+  /// the low-rank path, exceeds(). Allocates nothing.
+  bool blend_exceeds(const Eigen::MatrixXd& blend, double ceiling, double scale,
+                     bool sigma_within);
+
   /// What the caller knows of `sigma` before limit_eigenvalues().
   enum Knowledge {
     kNothing,     ///< either bound may bind
     kFloorHolds,  ///< its eigenvalues are known to be >= floor (e.g. a convex combination of
                   ///< matrices that satisfy the floor): only the ceiling is checked
+    kCeilingBinds,  ///< the floor holds, and exceeds(sigma, ceiling) was true: no check
   };
 
   /// Keeps the eigenvalues of the symmetric `sigma` in [floor, ceiling] (0 < floor < ceiling;
@@ -59,6 +85,13 @@ class CovarianceUpdate {
   Eigen::MatrixXd factor_, gram_, projected_;
   Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> small_eigen_;
   Eigen::VectorXd coefficients_;
+  // Whether the last compute() took the low-rank path, and its floor (for cap_last()).
+  bool last_low_rank_ = false;
+  double last_floor_ = 0.0;
+  Eigen::VectorXd direction_;  // M: the blend times Sigma_new's leading eigenvector
+
+  // covariance = floor I + factor_ projected_^T from coefficients_, exactly symmetric.
+  void assemble_low_rank(double floor, Eigen::MatrixXd& covariance);
 
   void floored_low_rank(const Pi2Update& update, const Eigen::Ref<const Eigen::MatrixXd>& noise,
                         int d, double floor, Eigen::MatrixXd& covariance);

@@ -295,6 +295,10 @@ class Optimizer {
   std::mt19937_64 random_;
   std::optional<double> spare_normal_;
   Eigen::MatrixXd noise_, exploration_, samples_, correction_, new_covariance_, mean_before_;
+  // PI^2-CMA: the blended covariance of finish_tell() (M x M), and per joint whether
+  // covariances_[d]'s eigenvalues are known to be at most the ceiling (to rounding).
+  Eigen::MatrixXd blended_;
+  std::vector<char> within_ceiling_;
   Eigen::VectorXd predicted_;
   Eigen::MatrixXd shift_sum_;  // D x M: sum of the predicted shifts of one sample()
   // The KCCA outer loop's standardised deviations (s Sigma_d)^{-1/2} (sample - mean), as
