@@ -6,8 +6,10 @@
 // Eq. (6) is the per-joint form (its "dw_{d,i} dw_{d,i}^T" read as the k-th roll-out's
 // deviation from the mean). Eigenvalues below a floor are raised to it, so that the result is
 // symmetric positive definite by construction and exploration never collapses. The optimiser
-// also lowers eigenvalues of the blended covariance above a ceiling, so that exploration
-// cannot run away either.
+// also keeps the blended covariance's eigenvalues at most a ceiling, so that exploration
+// cannot run away either: by clamping the blend's (limit_eigenvalues), or, with fewer elites
+// than basis functions, by capping Eq. (7)'s covariance before blending (cap_last,
+// docs/algorithms.md, "The capped update").
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
