@@ -218,3 +218,44 @@ TEST(Cma, TheCeilingBindsThroughTheCappedUpdateOnly) {
     }
   }
 }
+
+// With step-size control (exploration from s Sigma, s != 1) and per-joint credit, the capped
+// update keeps every eigenvalue in [floor, ceiling] too: the cap is applied in Eq. (7)'s
+// units (s ceiling) before the division by s: a cap at the ceiling itself, with s < 1, would
+// leave eigenvalues up to ceiling / s.
+TEST(Cma, TheCappedUpdateKeepsTheBoundsWithAStepSizeAndPerJointCredit) {
+  std::mt19937_64 rng(9);
+  const RowMatrixXd basis = random_basis(rng);
+  for (double decay : {0.97, 1.0}) {
+    for (bool per_joint : {false, true}) {
+      OptimizerConfig c = wide_config(1.5);
+      c.step_size_control = pi2kcca::StepSizeControl::kAnneal;
+      c.step_size_decay = decay;
+      c.credit = per_joint ? pi2kcca::Credit::kPerJoint : pi2kcca::Credit::kShared;
+      QuadraticRun run(basis, c);
+      double highest = 0.0;
+      for (int t = 0; t < 40; ++t) {
+        run.ask();
+        if (per_joint) {
+          // Each joint's own squared distance (the sum is the shared total).
+          const Eigen::MatrixXd& samples = run.optimizer.ask();
+          RowMatrixXd joint_totals(kK, kD);
+          for (int k = 0; k < kK; ++k)
+            for (int d = 0; d < kD; ++d)
+              joint_totals(k, d) = (samples.col(k * kD + d) - run.target.col(d)).squaredNorm();
+          run.optimizer.tell_per_joint(joint_totals);
+        } else {
+          run.tell();
+        }
+        for (int d = 0; d < kD; ++d) {
+          const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> spectrum(
+              run.optimizer.covariance(d), Eigen::EigenvaluesOnly);
+          EXPECT_LE(spectrum.eigenvalues().maxCoeff(), 1.5 * 2.0 * (1.0 + 1e-9)) << t;
+          EXPECT_GE(spectrum.eigenvalues().minCoeff(), 1e-4 * 2.0 * (1.0 - 1e-9)) << t;
+          highest = std::max(highest, spectrum.eigenvalues().maxCoeff());
+        }
+      }
+      EXPECT_GT(highest, 0.9 * 1.5 * 2.0) << "the ceiling was not reached: " << decay;
+    }
+  }
+}
