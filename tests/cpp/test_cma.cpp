@@ -166,7 +166,8 @@ TEST(Cma, TheCeilingBindsThroughTheCappedUpdateOnly) {
   for (int t = 0; t < iterations; ++t) {
     free_run.ask();
     free_run.tell();
-    free_covariances.push_back({free_run.optimizer.covariance(0), free_run.optimizer.covariance(1)});
+    free_covariances.push_back(
+        {free_run.optimizer.covariance(0), free_run.optimizer.covariance(1)});
     largest.push_back(std::max(largest_eigenvalue(free_covariances.back()[0]),
                                largest_eigenvalue(free_covariances.back()[1])));
   }
