@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Prints every performance figure of pi2kcca: the C++ core (pinned to one core) and the Python
-# API. Run after scripts/setup.sh:   bash benchmarks/run.sh
+# API. Run after scripts/setup.sh --with-tests (Ray, MuJoCo, rosbags, imageio-ffmpeg):
+#   bash benchmarks/run.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cmake -S . -B build/cpp -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null

@@ -61,6 +61,8 @@ OptimizerConfig wide_config(double ceiling) {
   c.exploration = 2.0;
   c.covariance_ceiling = ceiling;
   c.seed = 4;
+  // The paper's Eq. (4) for every mean: the roll-outs are told without J of the mean.
+  c.mean_acceptance = pi2kcca::MeanAcceptance::kAlways;
   return c;
 }
 

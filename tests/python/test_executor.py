@@ -41,7 +41,7 @@ def reference(tmp_path_factory):
 @pytest.fixture(scope="module")
 def ray_instance():
     ray = pytest.importorskip("ray", reason="Ray is not installed: pip install \"pi2kcca[ray]\" "
-                              "(scripts/setup.sh installs it)")
+                              "(scripts/setup.sh --with-tests installs it)")
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
     yield ray
     ray.shutdown()
@@ -195,7 +195,7 @@ def test_a_missing_ray_is_one_clear_error(monkeypatch):
 
 def test_cli_reproduce_on_ray_matches_local(tmp_path):
     pytest.importorskip("ray", reason="Ray is not installed: pip install \"pi2kcca[ray]\" "
-                        "(scripts/setup.sh installs it)")
+                        "(scripts/setup.sh --with-tests installs it)")
     args = ["--tasks", "scara-one-via", "--algorithms", "pi2,pi2_cma", "--repeats", "2",
             "--iterations", "3", "--workers", "2", "-q"]
     outputs = {}

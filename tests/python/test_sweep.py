@@ -88,7 +88,7 @@ def test_ranking_is_by_median_final_cost(reference):
 
 def test_sweep_on_ray_and_two_workers_matches_one_worker(reference, tmp_path):
     ray = pytest.importorskip("ray", reason="Ray is not installed: pip install "
-                              "\"pi2kcca[ray]\" (scripts/setup.sh installs it)")
+                              "\"pi2kcca[ray]\" (scripts/setup.sh --with-tests installs it)")
     two = sweeps.run_sweep(parse(SMALL), tmp_path / "two", executors.LocalExecutor(2))
     assert comparable(two) == comparable(reference[1])
     ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
