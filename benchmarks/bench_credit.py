@@ -33,7 +33,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 from pi2kcca.comparison import LONG_RUN_OPTIONS, RISE_AFTER, largest_rise
-from pi2kcca.optimizers import core_optimizer
+from pi2kcca.optimizers import core_optimizer, paper_update
 from pi2kcca.plan import derive_seed
 from pi2kcca.task_files import resolve_task, task_of
 
@@ -50,7 +50,7 @@ def one_run(job: tuple[str, str, dict, int, int]) -> tuple[float, list[float]]:
     seed = derive_seed(0, source.name, algorithm, repeat)
     # The paper's update (Eq. (4) for every mean), as docs/algorithms.md's table was measured.
     optimizer = core_optimizer(task_of(source), algorithm, seed,
-                               {"mean_acceptance": "always", **options})
+                               {**paper_update(), **options})
     optimizer.run(iterations)
     final = float(optimizer.evaluate_mean())
     return final, [float(c) for c in optimizer.history["noise_free_cost"]] + [final]
@@ -66,8 +66,8 @@ def step_time(preset: str, algorithm: str, options: dict,
     """Seconds per C++ step for each credit, (fastest, median) of `rounds` rounds of 20 steps
     after 5 warm-up steps, the credits interleaved so that a loaded machine slows both alike."""
     task = task_of(resolve_task(preset))
-    optimizers = {c: core_optimizer(task, algorithm, 1, {"mean_acceptance": "always",
-                                                          **options, "credit": c})
+    optimizers = {c: core_optimizer(task, algorithm, 1, {**paper_update(), **options,
+                                                          "credit": c})
                   for c in CREDITS}
     for o in optimizers.values():
         o.run(5)

@@ -22,6 +22,7 @@ import argparse
 import statistics
 from concurrent.futures import ProcessPoolExecutor
 
+from pi2kcca.optimizers import paper_update
 from pi2kcca.plan import RunSpec, derive_seed
 from pi2kcca.runs import run
 from pi2kcca.task_files import resolve_task
@@ -32,7 +33,7 @@ SUCCESS = {"step_size_control": "success_rule"}
 # label -> options beyond the defaults; every variant names its mean_acceptance, so that the
 # table does not depend on which one is the default.
 VARIANTS = {
-    "paper": {"mean_acceptance": "always"},
+    "paper": paper_update(),
     "elitist": {"mean_acceptance": "elitist"},
     "elitist_update": {"mean_acceptance": "elitist_update"},
     "elitist+success": {"mean_acceptance": "elitist", **SUCCESS},

@@ -37,7 +37,7 @@ ELITIST = {"mean_acceptance": "elitist"}
 SUCCESS = {"step_size_control": "success_rule"}
 # label -> optimiser options beyond the defaults (the same for every algorithm)
 VARIANTS = {
-    "paper": {"mean_acceptance": "always"},  # pi2kcca.paper_update(), the default until 12-21
+    "paper": pi2kcca.paper_update(),  # the default until 2026-12-21
     "elitist": ELITIST,
     "elitist+success": {**ELITIST, **SUCCESS},
     "elitist+success,max=4": {**ELITIST, **SUCCESS, "step_size_max": 4.0},

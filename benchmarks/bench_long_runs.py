@@ -33,7 +33,7 @@ from pathlib import Path
 
 from pi2kcca.comparison import RISE_AFTER, largest_rise, reference_minimum
 from pi2kcca.files import write_json_atomic
-from pi2kcca.optimizers import core_optimizer
+from pi2kcca.optimizers import core_optimizer, paper_update
 from pi2kcca.plan import RunSpec, derive_seed
 from pi2kcca.runs import execute_run
 from pi2kcca.task_files import resolve_task, task_of
@@ -63,7 +63,7 @@ VARIANTS = {
 def spec_of(preset: str, algorithm: str, options: dict, repeat: int, iterations: int) -> RunSpec:
     # Every variant with the paper's update (Eq. (4) for every mean), as docs/algorithms.md's
     # "Long runs" table was measured; benchmarks/bench_defaults.py measures the elitist default.
-    options = {"mean_acceptance": "always", **options}
+    options = {**paper_update(), **options}
     source = resolve_task(preset)
     return RunSpec(task=source, algorithm=algorithm, repeat=repeat,
                    seed=derive_seed(0, source.name, algorithm, repeat), iterations=iterations,
@@ -80,8 +80,7 @@ def step_times(preset: str, labels: list[str], iterations: int,
     for _ in range(rounds):
         for label in labels:
             algorithm, options = VARIANTS[label]
-            optimizer = core_optimizer(task, algorithm, 1, {"mean_acceptance": "always",
-                                                            **options})
+            optimizer = core_optimizer(task, algorithm, 1, {**paper_update(), **options})
             start = time.perf_counter()
             optimizer.run(iterations)
             best[label] = min(best[label], (time.perf_counter() - start) / iterations)

@@ -62,7 +62,7 @@ def update_reading(options: dict[str, Any]) -> str:
     acceptance = options.get("mean_acceptance", "elitist_update")
     if acceptance == "elitist_update":
         return "default"
-    return "paper" if acceptance == "always" else str(acceptance)
+    return "paper" if acceptance == paper_update()["mean_acceptance"] else str(acceptance)
 
 
 def outer_loop_reading(options: dict[str, Any]) -> str:
